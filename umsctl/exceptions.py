@@ -1,0 +1,28 @@
+"""Exceptions raised by umsctl.
+
+Every error a user can provoke with bad input is an :class:`UmsctlError`; its message is one
+line that names the file, element or key and the offending value. The CLI prints it and exits
+with status 2, so a traceback always means a bug in umsctl itself.
+"""
+
+from __future__ import annotations
+
+
+class UmsctlError(Exception):
+    """Base class of every user-facing umsctl error."""
+
+
+class ModelError(UmsctlError):
+    """A robot description (URDF or its umsctl extension elements) is missing or invalid."""
+
+
+class ParameterError(UmsctlError):
+    """A numerical parameter (gain, stiffness, number of modes, state) is out of range."""
+
+
+class ClassificationError(UmsctlError):
+    """A model does not belong to the class a controller requires."""
+
+
+class ScenarioError(UmsctlError):
+    """A scenario file is malformed or inconsistent."""

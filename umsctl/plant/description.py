@@ -1,0 +1,443 @@
+"""Read a URDF and its umsctl extension elements into a validated :class:`RobotDescription`.
+
+Pinocchio's URDF parser gives the rigid bodies; it ignores ``<transmission>`` and any foreign
+element, so this module reads those with :mod:`xml.etree` and checks them against the
+Pinocchio model. The extension elements live in the namespace :data:`NAMESPACE` and are
+documented in ``docs/model.md``:
+
+``<umsctl:spring joint="A" other="B" stiffness="k" [rest="r"]/>``
+    Torsional (or linear) spring storing ``k (q_A - q_B - r)^2 / 2`` (``other`` omitted: to
+    the ground), k in N m/rad (N/m for a prismatic joint).
+``<umsctl:flexible_link link="L" length=... youngs_modulus=... second_moment_of_area=...
+mass_per_length=... modes="N" [family="clamped_free"] [mode_constants="exact|paper_rounded"]
+[bending_stiffness=EI] [m23="physical|as_printed"] [payload="P"] [coordinates="delta"]/>``
+    Euler-Bernoulli assumed-modes link (see :mod:`umsctl.plant.modal_layer`).
+``<umsctl:actuated joints="A B"/>``
+    The actuated joints, when the URDF has no ``<transmission>`` for them.
+``<umsctl:plane default="horizontal" horizontal_gravity="x y z" vertical_gravity="x y z"/>``
+    Gravity vectors (m/s^2, base frame) for the named planes of motion.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from umsctl.exceptions import ModelError
+
+NAMESPACE = "https://umsctl.org/urdf"
+_NS = "{" + NAMESPACE + "}"
+
+
+@dataclass(frozen=True)
+class Spring:
+    """A linear spring between two joints (or one joint and the ground).
+
+    Attributes
+    ----------
+    joint, other : str
+        Joint names; ``other`` is None for a spring to the ground.
+    stiffness : float
+        k in N m/rad (revolute) or N/m (prismatic), > 0.
+    rest : float
+        Rest value of ``q_joint - q_other`` in rad or m.
+    """
+
+    joint: str
+    other: str | None
+    stiffness: float
+    rest: float = 0.0
+
+
+@dataclass(frozen=True)
+class FlexibleLinkSpec:
+    """The data of a ``<umsctl:flexible_link>`` element (SI units), validated.
+
+    Attributes
+    ----------
+    link : str
+        The URDF link whose ``<inertial>`` is the undeformed uniform beam.
+    joint : str
+        The revolute joint (axis +z, parent fixed to the ground) that turns the link.
+    length, youngs_modulus, second_moment_of_area, mass_per_length : float
+        L (m), E (Pa), I (m^4), rho (kg/m), all finite and > 0.
+    n_modes : int
+        Number of assumed modes N >= 1.
+    mode_constants : str
+        ``"exact"`` (beta from the frequency equation) or ``"paper_rounded"`` (Appendix values).
+    bending_stiffness : float
+        EI in N m^2; E * I unless the element overrides it.
+    m23 : str
+        ``"physical"`` (rho Phi_12) or ``"as_printed"`` (the Appendix's rho Phi_11).
+    payload : str or None
+        A link fixed at x = L whose mass and inertia ride on the tip.
+    coordinates : str
+        Prefix of the modal coordinate names (``delta`` gives delta1, delta2, ...).
+    tip_mass, tip_inertia : float
+        The payload's mass (kg) and inertia about z through its centre (kg m^2); 0 without one.
+    """
+
+    link: str
+    joint: str
+    length: float
+    youngs_modulus: float
+    second_moment_of_area: float
+    mass_per_length: float
+    n_modes: int
+    mode_constants: str
+    bending_stiffness: float
+    m23: str
+    payload: str | None
+    coordinates: str
+    tip_mass: float = 0.0
+    tip_inertia: float = 0.0
+
+    @property
+    def modal_names(self) -> tuple[str, ...]:
+        """Names of the modal coordinates, ``(prefix1, ..., prefixN)``."""
+        return tuple(f"{self.coordinates}{i}" for i in range(1, self.n_modes + 1))
+
+
+@dataclass
+class RobotDescription:
+    """A URDF loaded into Pinocchio plus the umsctl data Pinocchio does not read.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The URDF file.
+    name : str
+        The ``<robot name>``.
+    model : pinocchio.Model
+        Rigid-body model (fixed base), armature set from the transmissions.
+    package_dirs : list of str
+        Folders searched for ``package://`` meshes.
+    gear_ratios : dict of str to float
+        Joint name -> mechanical reduction of its transmission.
+    actuated : tuple of str
+        Actuated joint names (transmissions, ``<umsctl:actuated>`` or the caller's override).
+    springs : tuple of Spring
+    flexible_links : tuple of FlexibleLinkSpec
+    planes : dict of str to numpy.ndarray
+        Plane name -> gravity vector (3,) in m/s^2; ``default_plane`` names the default.
+    """
+
+    path: Path
+    name: str
+    model: pin.Model
+    package_dirs: list[str]
+    gear_ratios: dict[str, float]
+    actuated: tuple[str, ...]
+    springs: tuple[Spring, ...]
+    flexible_links: tuple[FlexibleLinkSpec, ...]
+    planes: dict[str, np.ndarray] = field(default_factory=dict)
+    default_plane: str | None = None
+
+    @property
+    def rigid_joint_names(self) -> tuple[str, ...]:
+        """Names of the moving joints in Pinocchio's order (one coordinate each)."""
+        return tuple(self.model.names[1:])
+
+    def gravity(self, plane: str | None = None) -> np.ndarray:
+        """Gravity (3,) in m/s^2 for the named plane, or the URDF default (0, 0, -9.81)."""
+        plane = plane or self.default_plane
+        if plane is None:
+            return np.array([0.0, 0.0, -9.81])
+        if plane not in self.planes:
+            known = ", ".join(sorted(self.planes)) or "none (no <umsctl:plane> element)"
+            raise ModelError(f"{self.path}: unknown plane {plane!r}; this model declares: {known}")
+        return self.planes[plane].copy()
+
+
+def _where(path: Path, elem: ET.Element | None = None) -> str:
+    tag = "" if elem is None else f" <{elem.tag.replace(_NS, 'umsctl:')}>"
+    return f"{path}:{tag}"
+
+
+def _float(path: Path, elem: ET.Element, key: str, *, positive: bool = True,
+           default: float | None = None) -> float:
+    raw = elem.get(key)
+    if raw is None:
+        if default is not None:
+            return default
+        raise ModelError(f"{_where(path, elem)} missing attribute {key!r}")
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ModelError(f"{_where(path, elem)} attribute {key}={raw!r} is not a number") from None
+    if not math.isfinite(value) or (positive and value <= 0.0):
+        need = "finite and > 0" if positive else "finite"
+        raise ModelError(f"{_where(path, elem)} attribute {key}={raw!r} must be {need}")
+    return value
+
+
+def _vector3(path: Path, elem: ET.Element, key: str) -> np.ndarray:
+    raw = elem.get(key, "")
+    try:
+        vec = np.array([float(v) for v in raw.split()])
+    except ValueError:
+        vec = np.array([])
+    if vec.shape != (3,) or not np.all(np.isfinite(vec)):
+        raise ModelError(f"{_where(path, elem)} attribute {key}={raw!r} must be three finite numbers")
+    return vec
+
+
+def _build_pinocchio_model(path: Path, text: str) -> pin.Model:
+    """Pinocchio model from URDF text; its parse errors become one clear ModelError."""
+    captured = io.StringIO()
+    # urdfdom prints the useful detail to the C-level stderr: silence it and name the file instead.
+    with _silenced_stderr():
+        with contextlib.redirect_stderr(captured):
+            try:
+                return pin.buildModelFromXML(text)
+            except (ValueError, RuntimeError) as exc:
+                raise ModelError(f"{path}: not a valid URDF model for Pinocchio ({exc})") from None
+
+
+@contextlib.contextmanager
+def _silenced_stderr():
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+def load_description(path: str | os.PathLike, *, actuated: list[str] | tuple[str, ...] | None = None,
+                     package_dirs: list[str] | None = None) -> RobotDescription:
+    """Load and validate a URDF with its umsctl extension elements.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The URDF file.
+    actuated : sequence of str, optional
+        Actuated joint names; overrides what the URDF declares.
+    package_dirs : list of str, optional
+        Folders for ``package://`` mesh paths (only the viewer needs them).
+
+    Returns
+    -------
+    RobotDescription
+
+    Raises
+    ------
+    ModelError
+        Missing file, malformed XML, a floating base or a joint type other than revolute or
+        prismatic, an extension element naming a missing link or joint, or an invalid value.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such URDF file")
+    text = path.read_text(encoding="utf-8", errors="replace")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: malformed XML ({exc})") from None
+    if root.tag != "robot":
+        raise ModelError(f"{path}: root element is <{root.tag}>, expected <robot>")
+
+    model = _build_pinocchio_model(path, text)
+    joint_types = {j.get("name"): j.get("type") for j in root.iter("joint")}
+    links = {ln.get("name"): ln for ln in root.iter("link")}
+    for jid in range(1, model.njoints):
+        name = model.names[jid]
+        if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+            raise ModelError(
+                f"{path}: joint {name!r} of type {joint_types.get(name)!r} is not supported; "
+                "umsctl takes fixed-base robots with revolute and prismatic joints only")
+    joints = set(model.names[1:])
+
+    def need_joint(elem: ET.Element, key: str, value: str | None) -> str:
+        if value not in joints:
+            raise ModelError(f"{_where(path, elem)} {key}={value!r} is not a moving joint of the URDF "
+                             f"(joints: {', '.join(sorted(joints))})")
+        return value
+
+    def need_link(elem: ET.Element, key: str, value: str | None) -> str:
+        if value not in links:
+            raise ModelError(f"{_where(path, elem)} {key}={value!r} is not a link of the URDF")
+        return value
+
+    gear_ratios: dict[str, float] = {}
+    for trans in root.iter("transmission"):
+        for jel in trans.findall("joint"):
+            jname = need_joint(jel, "joint name", jel.get("name"))
+            red = trans.find("actuator/mechanicalReduction")
+            ratio = 1.0
+            if red is not None:
+                try:
+                    ratio = float(red.text or "")
+                except ValueError:
+                    raise ModelError(f"{path}: <transmission name={trans.get('name')!r}> "
+                                     f"mechanicalReduction {red.text!r} is not a number") from None
+                if not math.isfinite(ratio) or ratio == 0.0:
+                    raise ModelError(f"{path}: <transmission name={trans.get('name')!r}> "
+                                     f"mechanicalReduction {red.text!r} must be finite and nonzero")
+            gear_ratios[jname] = ratio
+
+    declared = [e for e in root if e.tag == _NS + "actuated"]
+    if actuated is None:
+        if declared:
+            actuated = declared[0].get("joints", "").split()
+        else:
+            actuated = list(gear_ratios)
+    for name in actuated:
+        if name not in joints:
+            raise ModelError(f"{path}: actuated joint {name!r} is not a moving joint of the URDF "
+                             f"(joints: {', '.join(sorted(joints))})")
+
+    springs = []
+    for el in root.iter(_NS + "spring"):
+        other = el.get("other")
+        springs.append(Spring(need_joint(el, "joint", el.get("joint")),
+                              None if other is None else need_joint(el, "other", other),
+                              _float(path, el, "stiffness"),
+                              _float(path, el, "rest", positive=False, default=0.0)))
+
+    flexible = [_flexible_link(path, el, root, model, links, need_link)
+                for el in root.iter(_NS + "flexible_link")]
+    names = [n for spec in flexible for n in spec.modal_names] + list(joints)
+    if len(set(names)) != len(names):
+        raise ModelError(f"{path}: coordinate names are not unique: {names}")
+
+    planes: dict[str, np.ndarray] = {}
+    default_plane = None
+    for el in root.iter(_NS + "plane"):
+        for key in el.keys():
+            if key.endswith("_gravity"):
+                planes[key[: -len("_gravity")]] = _vector3(path, el, key)
+        default_plane = el.get("default")
+        if default_plane is not None and default_plane not in planes:
+            raise ModelError(f"{_where(path, el)} default={default_plane!r} names no *_gravity attribute")
+
+    _apply_rotor_armature(path, root, model, gear_ratios)
+    return RobotDescription(path, root.get("name", path.stem), model, list(package_dirs or []),
+                            gear_ratios, tuple(actuated), tuple(springs), tuple(flexible),
+                            planes, default_plane)
+
+
+def _flexible_link(path, el, root, model, links, need_link) -> FlexibleLinkSpec:
+    link = need_link(el, "link", el.get("link"))
+    parent_joints = [j for j in root.iter("joint") if j.find("child") is not None
+                     and j.find("child").get("link") == link]
+    if not parent_joints or parent_joints[0].get("type") not in ("revolute", "continuous"):
+        raise ModelError(f"{_where(path, el)} link={link!r} must be the child of a revolute joint")
+    jel = parent_joints[0]
+    joint = jel.get("name")
+    axis = np.array([float(v) for v in (jel.find("axis").get("xyz") if jel.find("axis") is not None
+                                        else "1 0 0").split()])
+    if not np.allclose(axis, [0.0, 0.0, 1.0]):
+        raise ModelError(f"{_where(path, el)} joint {joint!r} axis {axis.tolist()} must be 0 0 1 "
+                         "(the link lies along +x and bends along +y of its frame)")
+    jid = model.getJointId(joint)
+    if model.parents[jid] != 0:
+        raise ModelError(f"{_where(path, el)} joint {joint!r} must be mounted on the fixed base: "
+                         "flexible links on moving bodies are not supported yet")
+
+    length = _float(path, el, "length")
+    rho = _float(path, el, "mass_per_length")
+    E = _float(path, el, "youngs_modulus")
+    I = _float(path, el, "second_moment_of_area")
+    raw_modes = el.get("modes", "")
+    try:
+        n_modes = int(raw_modes)
+    except ValueError:
+        raise ModelError(f"{_where(path, el)} attribute modes={raw_modes!r} is not an integer") from None
+    if n_modes < 1:
+        raise ModelError(f"{_where(path, el)} attribute modes={raw_modes!r} must be >= 1")
+    family = el.get("family", "clamped_free")
+    if family != "clamped_free":
+        raise ModelError(f"{_where(path, el)} family={family!r} is not supported (clamped_free)")
+    constants = el.get("mode_constants", "exact")
+    if constants not in ("exact", "paper_rounded"):
+        raise ModelError(f"{_where(path, el)} mode_constants={constants!r} must be exact or paper_rounded")
+    m23 = el.get("m23", "physical")
+    if m23 not in ("physical", "as_printed"):
+        raise ModelError(f"{_where(path, el)} m23={m23!r} must be physical or as_printed")
+
+    inertial = links[link].find("inertial")
+    mass = float(inertial.find("mass").get("value")) if inertial is not None else 0.0
+    com = (inertial.find("origin").get("xyz", "0 0 0") if inertial is not None
+           and inertial.find("origin") is not None else "0 0 0")
+    if not math.isclose(mass, rho * length, rel_tol=1e-6) or not math.isclose(
+            float(com.split()[0]), length / 2, rel_tol=1e-6):
+        raise ModelError(f"{_where(path, el)} link {link!r} <inertial> (mass {mass} kg at x = "
+                         f"{com.split()[0]} m) must be the uniform beam: mass rho*L = "
+                         f"{rho * length:.6g} kg at x = L/2 = {length / 2:.6g} m")
+
+    payload = el.get("payload")
+    tip_mass = tip_inertia = 0.0
+    if payload is not None:
+        need_link(el, "payload", payload)
+        mounts = [j for j in root.iter("joint") if j.find("child") is not None
+                  and j.find("child").get("link") == payload]
+        ok = (mounts and mounts[0].get("type") == "fixed"
+              and mounts[0].find("parent").get("link") == link)
+        origin = mounts[0].find("origin") if mounts else None
+        xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None
+                                           else "0 0 0").split()])
+        pin_inertial = links[payload].find("inertial/origin")
+        pcom = np.array([float(v) for v in (pin_inertial.get("xyz", "0 0 0") if pin_inertial is not None
+                                            else "0 0 0").split()])
+        if not ok or not np.allclose(xyz + pcom, [length, 0.0, 0.0]):
+            raise ModelError(f"{_where(path, el)} payload {payload!r} must be fixed to {link!r} "
+                             f"with its centre of mass at the tip (L, 0, 0)")
+        tip_mass, tip_inertia = _mass_izz(links[payload])
+    return FlexibleLinkSpec(link, joint, length, E, I, rho, n_modes, constants,
+                            _float(path, el, "bending_stiffness", default=E * I), m23, payload,
+                            el.get("coordinates", "delta"), tip_mass, tip_inertia)
+
+
+def _mass_izz(link: ET.Element) -> tuple[float, float]:
+    """Mass (kg) and izz about the centre of mass (kg m^2) of a link's ``<inertial>``."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return 0.0, 0.0
+    mass = float(inertial.find("mass").get("value")) if inertial.find("mass") is not None else 0.0
+    inertia = inertial.find("inertia")
+    return mass, (float(inertia.get("izz", "0")) if inertia is not None else 0.0)
+
+
+def _apply_rotor_armature(path: Path, root: ET.Element, model: pin.Model,
+                          gear_ratios: dict[str, float]) -> None:
+    """Reflect each geared rotor through its gear: total inertia I_rotor h^2 on the joint.
+
+    The child link of a joint with reduction h is the motor rotor; its ``<inertial>`` izz is
+    the rotor's own inertia about its axis. Pinocchio already counts it once, so the
+    armature adds ``I_rotor (h^2 - 1)``.
+    """
+    for joint, ratio in gear_ratios.items():
+        if ratio == 1.0:
+            continue
+        jel = next(j for j in root.iter("joint") if j.get("name") == joint)
+        child = jel.find("child").get("link")
+        if any(j.find("parent") is not None and j.find("parent").get("link") == child
+               and j.get("type") != "fixed" for j in root.iter("joint")):
+            raise ModelError(f"{path}: joint {joint!r} has gear ratio {ratio} but its child link "
+                             f"{child!r} carries moving joints; model the rotor as its own link")
+        jid = model.getJointId(joint)
+        axis = np.array([float(v) for v in (jel.find("axis").get("xyz") if jel.find("axis") is not None
+                                            else "1 0 0").split()])
+        body = model.inertias[jid]
+        # Rotor inertia about the joint axis through the joint origin, as Pinocchio counts it.
+        rotor = float(axis @ body.inertia @ axis) + body.mass * float(
+            np.linalg.norm(np.cross(axis, body.lever)) ** 2)
+        model.armature[model.joints[jid].idx_v] += rotor * (ratio ** 2 - 1.0)

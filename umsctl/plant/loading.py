@@ -1,0 +1,70 @@
+"""Find a model by bundled name or URDF path and build its plant."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from umsctl.exceptions import ModelError
+from umsctl.plant.description import load_description
+from umsctl.plant.pinocchio_plant import PinocchioPlant
+
+#: Folder of the bundled models (the repository's ``models/``; install with ``pip install -e .``).
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+
+#: Bundled model name -> (folder, default variant, variants).
+BUNDLED_MODELS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "sflfjm": ("sflfjm", "paper", ("paper", "table1")),
+}
+
+
+def resolve_model(model: str, variant: str | None = None) -> Path:
+    """Path of the URDF for a bundled model name (with variant) or a URDF path.
+
+    Raises
+    ------
+    ModelError
+        Unknown model, unknown variant, a variant given for a URDF path, or a missing file.
+    """
+    if model in BUNDLED_MODELS:
+        folder, default, variants = BUNDLED_MODELS[model]
+        variant = variant or default
+        if variant not in variants:
+            raise ModelError(f"model {model!r} has no variant {variant!r} (variants: {', '.join(variants)})")
+        path = MODELS_DIR / folder / f"{variant}.urdf"
+        if not path.is_file():
+            raise ModelError(f"bundled model file {path} is missing (install with 'pip install -e .')")
+        return path
+    path = Path(model)
+    if path.suffix.lower() != ".urdf" and not path.exists():
+        raise ModelError(f"unknown model {model!r}: give a bundled name ({', '.join(BUNDLED_MODELS)}) "
+                         "or a path to a .urdf file")
+    if variant is not None:
+        raise ModelError(f"--variant applies to bundled models only, not to the URDF {model}")
+    if not path.is_file():
+        raise ModelError(f"{path}: no such URDF file")
+    return path
+
+
+def load_plant(model: str, *, variant: str | None = None, n_modes: int | None = None,
+               plane: str | None = None, actuated: list[str] | None = None,
+               package_dirs: list[str] | None = None) -> PinocchioPlant:
+    """Build the plant of a bundled model or URDF file.
+
+    Parameters
+    ----------
+    model : str
+        Bundled name (``"sflfjm"``) or path to a URDF.
+    variant : str, optional
+        Variant of a bundled model (``"paper"`` or ``"table1"`` for the SFLFJM).
+    n_modes : int, optional
+        Modes per flexible link (default: the URDF's).
+    plane : str, optional
+        ``"horizontal"`` or ``"vertical"`` where the URDF declares them.
+    actuated : list of str, optional
+        Actuated joints, overriding the URDF.
+    package_dirs : list of str, optional
+        Mesh folders.
+    """
+    path = resolve_model(model, variant)
+    return PinocchioPlant(load_description(path, actuated=actuated, package_dirs=package_dirs),
+                          n_modes=n_modes, plane=plane)

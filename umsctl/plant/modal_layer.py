@@ -1,0 +1,128 @@
+r"""Assumed-modes flexible link on a revolute joint of the fixed base.
+
+The link turns by the absolute angle :math:`\theta` about +z; a point at distance x along its
++x axis is deflected by :math:`w(x,t)=\sum_i\phi_i(x)\delta_i(t)` along its +y axis; a payload
+of mass :math:`m_t` and inertia :math:`I_t` (about z, through its centre) sits at x = L and
+turns with the tip slope :math:`w'(L)`. Linear (small-deflection) kinematics, no
+foreshortening. The kinetic and potential energies are
+
+.. math::
+   T = \tfrac12\dot\theta^2\,(J_0 + \delta^T W\delta) + \dot\theta\,c^T\dot\delta
+       + \tfrac12\dot\delta^T M_\delta\dot\delta, \qquad
+   V = \tfrac12\delta^T K_\delta\delta - (g^T R(\theta) e_y)\, s^T\delta + V_{rigid}(\theta)
+
+with :math:`W = \rho\Phi + m_t\phi_L\phi_L^T`, :math:`c = \rho\Phi_x + m_t L\phi_L + I_t\phi'_L`,
+:math:`M_\delta = \rho\Phi + m_t\phi_L\phi_L^T + I_t\phi'_L\phi_L'^T`,
+:math:`K_\delta = EI\,\Phi_{xx}`, :math:`s = \rho\Phi_0 + m_t\phi_L` (the Appendix's M, C, K
+and G, plus the payload's weight, which the Appendix omits). :math:`J_0` and
+:math:`V_{rigid}` belong to the rigid bodies and come from Pinocchio; this layer adds the
+rest. Lagrange's equations give the layer's share of h:
+
+.. math::
+   h_\theta = 2\dot\theta\,(W\delta)^T\dot\delta - a'(\theta)\,s^T\delta, \qquad
+   h_\delta = -\dot\theta^2\,W\delta + K_\delta\delta - a(\theta)\,s,
+
+with :math:`a(\theta) = g^T R_0 R_z(\theta) e_y`, :math:`R_0` the joint's fixed placement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from umsctl.exceptions import ParameterError
+from umsctl.plant.description import FlexibleLinkSpec
+from umsctl.plant.modes import ClampedFreeModes
+
+
+class FlexibleLinkLayer:
+    """The modal terms of one flexible link, added into a plant's M, h and derivatives.
+
+    Parameters
+    ----------
+    spec : FlexibleLinkSpec
+        Validated link data.
+    n_modes : int
+        Number of modes N >= 1 (may differ from ``spec.n_modes``).
+    theta_index : int
+        Index of the link's joint angle in the plant coordinates.
+    delta_start : int
+        Index of delta1; the modes occupy ``delta_start : delta_start + N``.
+    tip_mass, tip_inertia : float
+        Payload mass (kg) and inertia about z through its centre (kg m^2).
+    gravity_local : numpy.ndarray, shape (3,)
+        :math:`R_0^T g`, gravity (m/s^2) in the joint's zero-angle frame.
+    """
+
+    def __init__(self, spec: FlexibleLinkSpec, n_modes: int, theta_index: int, delta_start: int,
+                 tip_mass: float, tip_inertia: float, gravity_local: np.ndarray):
+        if n_modes < 1:
+            raise ParameterError(f"number of modes must be >= 1, got {n_modes}")
+        if spec.mode_constants == "paper_rounded":
+            self.modes = ClampedFreeModes.paper_rounded(spec.length, n_modes)
+        else:
+            self.modes = ClampedFreeModes.exact(spec.length, n_modes)
+        if spec.m23 == "as_printed" and n_modes < 2:
+            raise ParameterError("m23='as_printed' needs at least 2 modes")
+        self.spec = spec
+        self.n_modes = n_modes
+        self.it = theta_index
+        self.sd = slice(delta_start, delta_start + n_modes)
+        ig = self.modes.integrals()
+        self.integrals = ig
+        rho, L = spec.mass_per_length, spec.length
+        tip, slope = ig.tip, ig.tip_slope
+        self.W = rho * ig.phiphi + tip_mass * np.outer(tip, tip)
+        self.c = rho * ig.phix + tip_mass * L * tip + tip_inertia * slope
+        Md = self.W + tip_inertia * np.outer(slope, slope)
+        if spec.m23 == "as_printed":  # PAPER DEVIATION (b): rho*Phi_11 where physics has rho*Phi_12
+            Md[0, 1] = Md[1, 0] = Md[0, 1] + rho * (ig.phiphi[0, 0] - ig.phiphi[0, 1])
+        self.Md = Md
+        self.Kd = spec.bending_stiffness * ig.curvature
+        self.s = rho * ig.phi0 + tip_mass * tip
+        self.gx, self.gy = float(gravity_local[0]), float(gravity_local[1])
+        # For forward dynamics by elimination of the (constant-inertia) modal block.
+        self.Md_inv = np.linalg.inv(Md)
+        self.Md_inv_c = self.Md_inv @ self.c
+        self.c_Md_inv_c = float(self.c @ self.Md_inv_c)
+
+    def gravity_terms(self, theta: float) -> tuple[float, float]:
+        r"""(a, a') with :math:`a(\theta) = g^T R_0 R_z(\theta) e_y`, in m/s^2."""
+        st, ct = np.sin(theta), np.cos(theta)
+        return -self.gx * st + self.gy * ct, -self.gx * ct - self.gy * st
+
+    def add_mass(self, M: np.ndarray, q: np.ndarray) -> None:
+        """Add the layer's inertia into M (n, n) in place."""
+        d = q[self.sd]
+        it, sd = self.it, self.sd
+        M[it, it] += d @ self.W @ d
+        M[it, sd] += self.c
+        M[sd, it] += self.c
+        M[sd, sd] += self.Md
+
+    def add_bias(self, h: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
+        """Add the layer's Coriolis, centrifugal, stiffness and gravity forces into h (n,)."""
+        d, dd, w = q[self.sd], v[self.sd], v[self.it]
+        Wd = self.W @ d
+        a, da = self.gravity_terms(q[self.it])
+        h[self.it] += 2.0 * w * (Wd @ dd) - da * (self.s @ d)
+        h[self.sd] += self.Kd @ d - (w * w) * Wd - a * self.s
+
+    def add_mass_derivatives(self, dM: np.ndarray, q: np.ndarray) -> None:
+        """Add dM/dq (n, n, n), ``dM[:, :, k] = dM/dq_k``, in place."""
+        dM[self.it, self.it, self.sd] += 2.0 * (self.W @ q[self.sd])
+
+    def add_bias_derivatives(self, dh_dq: np.ndarray, dh_dv: np.ndarray,
+                             q: np.ndarray, v: np.ndarray) -> None:
+        """Add dh/dq and dh/dv (n, n) in place."""
+        it, sd = self.it, self.sd
+        d, dd, w = q[sd], v[sd], v[it]
+        Wd = self.W @ d
+        a, da = self.gravity_terms(q[it])
+        sd_ = self.s @ d
+        dh_dq[it, it] += a * sd_          # d/dtheta of -a'(theta) s^T d, with a'' = -a
+        dh_dq[it, sd] += 2.0 * w * (self.W @ dd) - da * self.s
+        dh_dq[sd, it] += -da * self.s
+        dh_dq[sd, sd] += self.Kd - (w * w) * self.W
+        dh_dv[it, it] += 2.0 * (Wd @ dd)
+        dh_dv[it, sd] += 2.0 * w * Wd
+        dh_dv[sd, it] += -2.0 * w * Wd

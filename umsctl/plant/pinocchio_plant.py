@@ -1,0 +1,169 @@
+r"""The plant built from a URDF: Pinocchio rigid bodies + springs + assumed-modes links.
+
+Coordinates are Pinocchio's joint coordinates (in the URDF's joint order) followed by the
+modal amplitudes of each flexible link: for the SFLFJM ``(theta_J, theta_L, delta1, ...)``.
+
+.. math::
+   M = \begin{bmatrix} M_{pin}(q_r) & 0\\ 0 & 0\end{bmatrix} + M_{modal}(q), \qquad
+   h = \begin{bmatrix} \mathrm{nle}_{pin}(q_r, v_r) \\ 0\end{bmatrix} + K_s(q - q_0) + h_{modal}(q, v)
+
+``M_pin`` is CRBA (with the gear-reflected rotor inertia as armature), ``nle_pin`` is RNEA at
+zero acceleration (Coriolis, centrifugal, gravity), :math:`K_s` the spring stiffness matrix and
+the modal terms come from :class:`~umsctl.plant.modal_layer.FlexibleLinkLayer`. Derivatives use
+Pinocchio's analytic RNEA derivatives and the layer's closed forms.
+
+Forward dynamics eliminates the modal block: each link's :math:`M_\delta` is constant, so
+:math:`\ddot\delta = -M_\delta^{-1}(h_\delta + c\,\ddot\theta)` and the rigid part is one
+``pin.aba`` call with the Schur complement :math:`\delta^TW\delta - c^TM_\delta^{-1}c` added to
+the link joint's armature.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from umsctl.exceptions import ParameterError
+from umsctl.plant.base import Plant
+from umsctl.plant.description import RobotDescription
+from umsctl.plant.modal_layer import FlexibleLinkLayer
+
+
+class PinocchioPlant(Plant):
+    """A :class:`~umsctl.plant.base.Plant` from a :class:`RobotDescription`.
+
+    Parameters
+    ----------
+    description : RobotDescription
+        The loaded URDF.
+    n_modes : int, optional
+        Modes per flexible link; default the URDF's ``modes`` attribute.
+    plane : str, optional
+        A plane declared by ``<umsctl:plane>`` (``"horizontal"`` or ``"vertical"`` for the
+        SFLFJM); sets gravity.
+    gravity : array_like, shape (3,), optional
+        Gravity in m/s^2 in the base frame; overrides ``plane``.
+    """
+
+    def __init__(self, description: RobotDescription, *, n_modes: int | None = None,
+                 plane: str | None = None, gravity: np.ndarray | None = None):
+        self.description = description
+        self.model = description.model.copy()
+        g = description.gravity(plane) if gravity is None else np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ParameterError(f"gravity must be 3 finite numbers in m/s^2, got {np.asarray(gravity).tolist()}")
+        self.gravity = g
+        self.model.gravity = pin.Motion(g, np.zeros(3))
+        self.data = self.model.createData()
+        self.model_no_gravity = self.model.copy()
+        self.model_no_gravity.gravity = pin.Motion.Zero()
+        self.data_no_gravity = self.model_no_gravity.createData()
+        self.base_armature = self.model.armature.copy()
+
+        rigid = list(description.rigid_joint_names)
+        self.nr = len(rigid)
+        names = list(rigid)
+        self.layers: list[FlexibleLinkLayer] = []
+        for spec in description.flexible_links:
+            n = spec.n_modes if n_modes is None else int(n_modes)
+            if n < 1:
+                raise ParameterError(f"number of modes must be >= 1, got {n_modes}")
+            jid = self.model.getJointId(spec.joint)
+            g_local = self.model.jointPlacements[jid].rotation.T @ g
+            layer = FlexibleLinkLayer(spec, n, self.model.joints[jid].idx_v, len(names),
+                                      spec.tip_mass, spec.tip_inertia, g_local)
+            names += [f"{spec.coordinates}{i}" for i in range(1, n + 1)]
+            self.layers.append(layer)
+        self.names = tuple(names)
+
+        n = len(names)
+        self.K_spring = np.zeros((n, n))
+        self.spring_offset = np.zeros(n)  # K_s (q - q0) = K_s q - spring_offset
+        for s in description.springs:
+            i = self.index(s.joint)
+            sel = np.zeros(n)
+            sel[i] = 1.0
+            if s.other is not None:
+                sel[self.index(s.other)] = -1.0
+            self.K_spring += s.stiffness * np.outer(sel, sel)
+            self.spring_offset += s.stiffness * s.rest * sel
+        self.has_springs = bool(description.springs)
+
+        if not description.actuated:
+            raise ParameterError(f"{description.path}: no actuated joint (give a <transmission>, "
+                                 "<umsctl:actuated joints=...> or --actuated)")
+        self.input_names = tuple(description.actuated)
+        self.B = np.zeros((n, len(self.input_names)))
+        for col, name in enumerate(self.input_names):
+            self.B[self.index(name), col] = 1.0
+        self._a_rigid = np.zeros(self.nr)
+
+    # -- the Plant interface ---------------------------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        nr = self.nr
+        M = np.zeros((self.n, self.n))
+        M[:nr, :nr] = pin.crba(self.model, self.data, q[:nr])
+        for layer in self.layers:
+            layer.add_mass(M, q)
+        return M
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        nr = self.nr
+        h = np.zeros(self.n)
+        h[:nr] = pin.nonLinearEffects(self.model, self.data, q[:nr], v[:nr])
+        if self.has_springs:
+            h += self.K_spring @ q - self.spring_offset
+        for layer in self.layers:
+            layer.add_bias(h, q, v)
+        return h
+
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
+        nr, n = self.nr, self.n
+        dM = np.zeros((n, n, n))
+        qr, zero, e = q[:nr], np.zeros(nr), np.zeros(nr)
+        for k in range(nr):
+            # d/dq of rnea(q, 0, e_k) without gravity is column k of M, differentiated.
+            e[:] = 0.0
+            e[k] = 1.0
+            dtau_dq = pin.computeRNEADerivatives(self.model_no_gravity, self.data_no_gravity, qr, zero, e)[0]
+            dM[:nr, k, :nr] = dtau_dq
+        for layer in self.layers:
+            layer.add_mass_derivatives(dM, q)
+        return dM
+
+    def nonlinear_effects_derivatives(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        nr, n = self.nr, self.n
+        dh_dq, dh_dv = np.zeros((n, n)), np.zeros((n, n))
+        dq, dv, _ = pin.computeRNEADerivatives(self.model, self.data, q[:nr], v[:nr], np.zeros(nr))
+        dh_dq[:nr, :nr] = dq
+        dh_dv[:nr, :nr] = dv
+        dh_dq += self.K_spring
+        for layer in self.layers:
+            layer.add_bias_derivatives(dh_dq, dh_dv, q, v)
+        return dh_dq, dh_dv
+
+    def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        nr = self.nr
+        f = self.B @ tau
+        if self.has_springs:
+            f -= self.K_spring @ q - self.spring_offset
+        if not self.layers:
+            return pin.aba(self.model, self.data, q, v, f)
+        armature = self.base_armature.copy()
+        h = np.zeros(self.n)
+        for layer in self.layers:
+            layer.add_bias(h, q, v)
+            d = q[layer.sd]
+            hd = f[layer.sd] - h[layer.sd]              # modal generalised force
+            armature[layer.it] += d @ layer.W @ d - layer.c_Md_inv_c
+            f[layer.it] -= layer.Md_inv_c @ hd       # Schur complement of the modal block
+        self.model.armature = armature
+        try:
+            a = np.empty(self.n)
+            a[:nr] = pin.aba(self.model, self.data, q[:nr], v[:nr], f[:nr] - h[:nr])
+        finally:
+            self.model.armature = self.base_armature
+        for layer in self.layers:
+            a[layer.sd] = layer.Md_inv @ (f[layer.sd] - h[layer.sd]) - layer.Md_inv_c * a[layer.it]
+        return a
+
