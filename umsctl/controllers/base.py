@@ -1,0 +1,61 @@
+r"""The controller interface the simulator drives.
+
+A controller is a feedback law with optional internal states :math:`\xi` (integrators):
+
+.. math:: \tau = k(t, q, \dot q, \xi), \qquad \dot\xi = \kappa(t, q, \dot q, \xi),
+
+evaluated in the coordinates of the plant it was built for (for the SFLFJM the theta
+coordinates ``(theta_J, theta_L, delta1, ...)``; a controller designed in the paper's q_r
+coordinates converts internally). Torques are in N m (or N) on the plant's actuated joints.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from umsctl.plant.base import Plant
+
+
+class Controller(ABC):
+    """Base class of every controller.
+
+    Attributes
+    ----------
+    name : str
+        Short name used in scenario files, tables and plots.
+    plant : Plant
+        The plant whose coordinates ``q`` and ``v`` the controller reads.
+    n_internal : int
+        Number of internal states :math:`\\xi` (0 for static feedback).
+    """
+
+    name: str = "controller"
+    plant: Plant
+    n_internal: int = 0
+
+    def initial_internal_state(self) -> np.ndarray:
+        """:math:`\\xi(0)`, shape (n_internal,); zeros by default."""
+        return np.zeros(self.n_internal)
+
+    @abstractmethod
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray,
+                 xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Control torque and internal-state derivative.
+
+        Parameters
+        ----------
+        t : float
+            Time in s.
+        q, v : numpy.ndarray, shape (n,)
+            Plant coordinates and velocities.
+        xi : numpy.ndarray, shape (n_internal,)
+            Internal states.
+
+        Returns
+        -------
+        tau : numpy.ndarray, shape (m,)
+            Torques/forces on the actuated joints (N m or N).
+        xi_dot : numpy.ndarray, shape (n_internal,)
+        """
