@@ -1,0 +1,153 @@
+"""The argparse subcommands of ``umsctl``; each ``run_*`` takes the parsed arguments.
+
+Subcommands: ``linearize``, ``modes``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import math
+import operator
+
+import numpy as np
+
+from umsctl.exceptions import ParameterError
+from umsctl.plant import Plant, PinocchioPlant, linearize, load_plant, tip_coordinates
+from umsctl.plant.vibration import natural_frequencies
+
+#: The paper's desired state x_d (Eq. 45) in Eq. 44's order.
+PAPER_XD = (math.pi / 2, 0.0, math.pi / 4, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _add_model_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", help="bundled model name (sflfjm) or path to a URDF file")
+    p.add_argument("--variant", help="variant of a bundled model (sflfjm: paper [default], table1)")
+    p.add_argument("--n-modes", type=int, help="assumed modes per flexible link (default: the URDF's)")
+    p.add_argument("--plane", help="plane of motion where the model declares it (horizontal, vertical)")
+    p.add_argument("--actuated", help="comma-separated actuated joint names (default: the URDF's)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def _plant_from_args(args: argparse.Namespace) -> PinocchioPlant:
+    if args.n_modes is not None and args.n_modes < 1:
+        raise ParameterError(f"--n-modes must be >= 1, got {args.n_modes}")
+    actuated = None if args.actuated is None else [s for s in args.actuated.split(",") if s]
+    return load_plant(args.model, variant=args.variant, n_modes=args.n_modes, plane=args.plane,
+                      actuated=actuated)
+
+
+def design_coordinates(plant: PinocchioPlant) -> Plant:
+    """The coordinates umsctl reports in: the paper's q_r coordinates (Eq. 31) when the model
+    has one actuated joint and one flexible link, else the plant's own."""
+    if len(plant.layers) == 1 and plant.m == 1:
+        return tip_coordinates(plant)
+    return plant
+
+
+def parse_state(text: str | None, plant: Plant, default: np.ndarray) -> np.ndarray:
+    """A state in interleaved order (q1, q1_dot, q2, q2_dot, ...) -> (q, v).
+
+    ``text`` is comma-separated numbers, 2n of them (or n: positions, at rest); ``pi`` and
+    simple expressions such as ``pi/2`` are accepted.
+    """
+    if text is None:
+        x = np.asarray(default, dtype=float)
+    else:
+        x = np.array([_number(tok, "--at") for tok in text.split(",")])
+    n = plant.n
+    if x.size == n:
+        x = np.column_stack([x, np.zeros(n)]).ravel()
+    if x.size != 2 * n or not np.all(np.isfinite(x)):
+        order = ", ".join(f"{s}, {s}_dot" for s in plant.names)
+        raise ParameterError(f"--at needs {n} or {2 * n} finite numbers ({order}), got {x.size}")
+    return x.reshape(n, 2).T.copy()
+
+
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+
+
+def _number(text: str, what: str) -> float:
+    """A number or arithmetic on numbers and ``pi`` (``pi/2``, ``-3*pi/4``); nothing else."""
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "pi":
+            return math.pi
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            return -ev(node.operand) if isinstance(node.op, ast.USub) else ev(node.operand)
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        raise ValueError
+    try:
+        return ev(ast.parse(text.strip(), mode="eval").body)
+    except (ValueError, SyntaxError, ZeroDivisionError):
+        raise ParameterError(f"{what}: {text.strip()!r} is not a number (numbers and pi, e.g. pi/2)") from None
+
+
+def _default_state(plant: Plant) -> np.ndarray:
+    if plant.names[:2] == ("q_r", "theta_L"):
+        return np.array(PAPER_XD[:4] + (0.0,) * (2 * plant.n - 4))
+    return np.zeros(2 * plant.n)
+
+
+def _matrix_text(rows: list[str], cols: list[str], A: np.ndarray) -> str:
+    width = max(12, max(len(c) for c in cols)) + 1
+    head = " " * 14 + "".join(f"{c:>{width}}" for c in cols)
+    body = [f"{r:<14}" + "".join(f"{v + 0.0:>{width}.6g}" for v in row) for r, row in zip(rows, A)]
+    return "\n".join([head, *body])
+
+
+def run_linearize(args: argparse.Namespace) -> int:
+    plant = design_coordinates(_plant_from_args(args))
+    q, v = parse_state(args.at, plant, _default_state(plant))
+    lin = linearize(plant, q, v).interleaved()
+    if args.json:
+        print(json.dumps({"state": list(lin.state), "A": lin.A.tolist(), "B": lin.B.tolist()}))
+        return 0
+    names = list(lin.state)
+    print(f"Linearisation x_dot = A x + B tau of {args.model} about x0 = {np.round(lin.x0, 6).tolist()}")
+    print("(SI units: rad, m, s; tau in N m)\nA =")
+    print(_matrix_text(names, names, lin.A))
+    print("B =")
+    print(_matrix_text(names, list(plant.input_names), lin.B))
+    return 0
+
+
+def run_modes(args: argparse.Namespace) -> int:
+    plant = _plant_from_args(args)
+    design = design_coordinates(plant)
+    q, _ = parse_state(args.at, design, _default_state(design))
+    if design is not plant:
+        q = design.to_base(q)
+    modes = natural_frequencies(plant, q)
+    if args.json:
+        print(json.dumps({"frequencies_rad_s": modes.frequencies_rad_s.tolist(),
+                          "rigid_modes": modes.rigid_modes, "unstable_modes": modes.unstable_modes}))
+        return 0
+    print(f"Natural frequencies of {args.model} (linearised, undamped) at q = {np.round(q, 6).tolist()}:")
+    for i, w in enumerate(modes.frequencies_rad_s, 1):
+        print(f"  mode {i}: {w:12.4f} rad/s  ({w / (2 * math.pi):10.4f} Hz)")
+    print(f"  rigid-body (zero-frequency) modes: {modes.rigid_modes}")
+    if modes.unstable_modes:
+        print(f"  unstable (negative-stiffness) modes: {modes.unstable_modes}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``umsctl`` argument parser with all subcommands."""
+    parser = argparse.ArgumentParser(prog="umsctl", description=__doc__.split("\n")[0].strip())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("linearize", help="A, B of the linearisation about a state (Eq. 44 order)")
+    _add_model_arguments(p)
+    p.add_argument("--at", metavar="STATE",
+                   help="state q1,q1_dot,q2,q2_dot,... (default: the paper's x_d for the SFLFJM)")
+    p.set_defaults(run=run_linearize)
+
+    p = sub.add_parser("modes", help="natural frequencies (rad/s) of the linearised undamped plant")
+    _add_model_arguments(p)
+    p.add_argument("--at", metavar="STATE", help="configuration (default as for linearize)")
+    p.set_defaults(run=run_modes)
+    return parser
