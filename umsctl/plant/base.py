@@ -31,9 +31,12 @@ class Plant(ABC):
         Constant input matrix.
     input_names : tuple of str
         Names of the m inputs (the actuated joints).
+    units : tuple of str
+        Unit of each coordinate, ``"rad"`` or ``"m"``.
     """
 
     names: tuple[str, ...]
+    units: tuple[str, ...]
     B: np.ndarray
     input_names: tuple[str, ...]
 

@@ -40,6 +40,7 @@ class TransformedPlant(Plant):
         self.T = np.asarray(T, dtype=float)
         self.T_inv = np.linalg.inv(self.T)
         self.names = tuple(names)
+        self.units = plant.units
         self.B = plant.B
         self.input_names = plant.input_names
 

@@ -75,6 +75,9 @@ class PinocchioPlant(Plant):
             names += [f"{spec.coordinates}{i}" for i in range(1, n + 1)]
             self.layers.append(layer)
         self.names = tuple(names)
+        prismatic = [self.model.joints[j].shortname().startswith("JointModelP")
+                     for j in range(1, self.model.njoints)]
+        self.units = tuple("m" if p else "rad" for p in prismatic) + ("m",) * (len(names) - self.nr)
 
         n = len(names)
         self.K_spring = np.zeros((n, n))
