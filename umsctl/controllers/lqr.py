@@ -1,0 +1,142 @@
+r"""LQR baseline of Section 5.3 (Eq. 44-52) from the plant's own linearisation.
+
+The plant is linearised exactly (:func:`~umsctl.plant.linearization.linearize`) in the paper's
+coordinates about :math:`x_d` (Eq. 45), in Eq. 44's state order, giving
+:math:`\dot x_e = Ax_e + B(\tau - \tau_0)` (Eq. 46-47). With the weights of Eq. 49,
+
+.. math:: Q = \mathrm{diag}(1, 0.1, 0.5, 0.05, 100, 2, 2000, 20), \qquad R = 0.1,
+
+:math:`X` solves the CARE :math:`A^TX + XA - XBR^{-1}B^TX + Q = 0` (Eq. 51, scipy's
+``solve_continuous_are``), :math:`K = R^{-1}B^TX` (Eq. 50) and
+
+.. math:: \tau = \tau_0 - Kx_e,
+
+where :math:`\tau_0` holds :math:`x_d` at rest (:math:`B\tau_0 = h(q_d, 0)`; zero on the
+horizontal SFLFJM). The printed equations need no correction here, only two readings: Eq. 47's
+fifth row has a stray ninth entry, and "x" in the cost of Eq. 48 is :math:`x_e`. In the plant's
+coordinates :math:`\tau = \tau_0 - K_q(q - q_d) - K_v\dot q` with :math:`K_q, K_v` precomputed
+(:math:`T^{-T}` applied to the position and velocity columns of K).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+
+from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector
+from umsctl.controllers.base import Controller
+from umsctl.exceptions import ParameterError
+from umsctl.plant.base import Plant
+from umsctl.plant.linearization import linearize
+
+#: diag(Q) of Eq. 49 on Eq. 44's state (q_r, q_r', theta_L, theta_L', d1, d1', d2, d2').
+PAPER_Q = (1.0, 0.1, 0.5, 0.05, 100.0, 2.0, 2000.0, 20.0)
+#: R of Eq. 49 (one input).
+PAPER_R = 0.1
+
+#: Relative residual |h(q_d, 0) - B tau_0| / max(1, |h|) above which x_d is not an equilibrium.
+EQUILIBRIUM_TOL = 1e-9
+
+
+def care_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Stabilising solution of the CARE (Eq. 51) and the LQR gain (Eq. 50).
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (k, k)
+    B : numpy.ndarray, shape (k, m)
+    Q : numpy.ndarray, shape (k, k)
+        Symmetric positive semidefinite state weight.
+    R : numpy.ndarray, shape (m, m)
+        Symmetric positive definite input weight.
+
+    Returns
+    -------
+    K : numpy.ndarray, shape (m, k)
+        :math:`R^{-1}B^TX`.
+    X : numpy.ndarray, shape (k, k)
+        :math:`A^TX + XA - XBR^{-1}B^TX + Q = 0`, :math:`A - BK` Hurwitz.
+
+    Raises
+    ------
+    ParameterError
+        No stabilising solution (scipy's solver fails, e.g. (A, B) not stabilisable).
+    """
+    try:
+        X = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as err:
+        raise ParameterError(f"the Riccati equation (Eq. 51) has no stabilising solution for "
+                             f"diag(Q) = {np.diag(Q).tolist()}, R = {np.asarray(R).tolist()}: {err}") from None
+    return np.linalg.solve(R, B.T @ X), X
+
+
+class LQRController(Controller):
+    r"""LQR on the plant's exact linearisation about :math:`x_d`, :math:`\tau = \tau_0 - Kx_e`.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant the simulator integrates (coordinates :math:`(\theta_J, \theta_L, \delta_1,
+        \dots)`, one input).
+    q_desired : array_like, shape (n,), optional
+        :math:`\bar q_d`; default :math:`(\pi/2, \pi/4, 0, \dots)` (Eq. 45). Must be an
+        equilibrium that the input can hold.
+    Q : array_like, shape (2n,), optional
+        Positive diagonal of the state weight on Eq. 44's state; default Eq. 49's (N = 2 modes
+        only: for other N give Q).
+    R : float
+        Positive input weight, default 0.1.
+
+    Attributes
+    ----------
+    K : numpy.ndarray, shape (1, 2n)
+        LQR gain on Eq. 44's state (Eq. 52's layout).
+    X : numpy.ndarray, shape (2n, 2n)
+        Riccati solution.
+    A, B : numpy.ndarray, shapes (2n, 2n), (2n, 1)
+        The linearisation in Eq. 44's order.
+    Q : numpy.ndarray, shape (2n, 2n)
+    R : numpy.ndarray, shape (1, 1)
+    tau0 : numpy.ndarray, shape (1,)
+        Torque holding :math:`x_d`, N m.
+    poles : numpy.ndarray, shape (2n,)
+        Eigenvalues of :math:`A - BK` in 1/s, sorted by real part (fastest first).
+    state : PaperErrorState
+
+    Raises
+    ------
+    ParameterError
+        Bad ``Q`` or ``R``; :math:`x_d` not an equilibrium; no stabilising CARE solution.
+    """
+
+    name = "lqr"
+
+    def __init__(self, plant: Plant, q_desired: Sequence[float] | np.ndarray | None = None, *,
+                 Q: Sequence[float] | None = None, R: float = PAPER_R):
+        self.plant = plant
+        self.state = PaperErrorState(plant, q_desired)
+        self.Q = np.diag(positive_vector("Q", Q, PAPER_Q, self.state.state_names))
+        self.R = np.array([[positive_scalar("R", R)]])
+        tip, n = self.state.tip, self.state.n
+        h0 = tip.nonlinear_effects(self.state.qbar_d, np.zeros(n))
+        tau0, *_ = np.linalg.lstsq(tip.B, h0, rcond=None)
+        if np.linalg.norm(h0 - tip.B @ tau0) > EQUILIBRIUM_TOL * max(1.0, np.linalg.norm(h0)):
+            raise ParameterError(f"the desired position {self.state.qbar_d.tolist()} is not an equilibrium "
+                                 f"the input can hold (h = {h0.tolist()}): LQR needs one")
+        self.tau0 = tau0
+        lin = linearize(tip, self.state.qbar_d, np.zeros(n), tau0).interleaved()
+        self.A, self.B = lin.A, lin.B
+        self.K, self.X = care_gain(self.A, self.B, self.Q, self.R)
+        poles = np.linalg.eigvals(self.A - self.B @ self.K)
+        self.poles = poles[np.argsort(poles.real)]
+        self._kq = self.state.plant_rows(self.K[:, 0::2])
+        self._kv = self.state.plant_rows(self.K[:, 1::2])
+        self._q_d = self.state.q_d
+        self._xi_dot = np.zeros(0)
+
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray,
+                 xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`\\tau` (shape (1,), N m) at the plant state (q, v); no internal states."""
+        return self.tau0 - self._kq @ (q - self._q_d) - self._kv @ v, self._xi_dot

@@ -1,0 +1,112 @@
+r"""Sliding-mode baseline of Section 5.2 (Eq. 42-43): scalar PD surface, boundary layer.
+
+Eq. 42 prints :math:`s = \dot x_e - Cx_e` with :math:`C = \mathrm{diag}(c_1..c_8)`, and Eq. 43
+:math:`u_c = (Cg)^{-1}C[(J-R)\nabla H_e] - \eta\,\mathrm{sat}(s/\mu)`. Literally this is not
+usable:
+
+* :math:`s \in \mathbb R^8` and :math:`Cg \in \mathbb R^{8\times1}` for one input: eight surfaces
+  cannot be enforced with one torque and :math:`(Cg)^{-1}` does not exist;
+* :math:`\dot x_e = Cx_e` on the surface with :math:`c_i > 0` would be exponential growth;
+* :math:`\eta\,\mathrm{sat}` outside the inverse makes the reaching rate
+  :math:`\eta\, c^Tg \approx 2.5\cdot10^7` instead of :math:`\eta`.
+
+The reading implemented is the scalar surface with :math:`c = \mathrm{diag}(C)` on Eq. 44's
+state (with the paper's equal pairs it is :math:`\sum_j c_j(e_j + \dot e_j)`, a PD surface of
+slope 1 on each coordinate),
+
+.. math:: s = c^T x_e, \qquad \dot x = F(x) + g(x)\,\tau, \qquad
+   \tau = -\left(c^Tg\right)^{-1}\left(c^TF(x) + \eta\,\mathrm{sat}(s/\mu)\right),
+
+so that :math:`\dot s = -\eta\,\mathrm{sat}(s/\mu)` exactly: :math:`s\dot s = -\eta|s| < 0`
+outside the boundary layer :math:`|s| \le \mu`, reaching time :math:`(|s(0)| - \mu)/\eta`, and
+inside it :math:`s` decays at :math:`\eta/\mu` (15000 1/s with the paper's values: stiff).
+:math:`F` and :math:`g` are the plant's own nonlinear dynamics (the paper's
+:math:`(J-R)\nabla H_e` is the drift of its port-Hamiltonian form) in the paper's coordinates,
+:math:`\ddot{\bar q} = T^{-1}M^{-1}(B\tau - h)`. With :math:`c = (c_q, c_v)` split into the
+position and velocity entries and :math:`\tilde c = T^{-T}c`:
+
+.. math:: c^TF = \tilde c_q^T\dot q - z^Th, \quad c^Tg = z^TB, \qquad M^Tz = \tilde c_v,
+
+one linear solve per call. On :math:`s = 0` the remaining dynamics are not asymptotically
+stable on the undamped plant: the flexible modes keep vibrating (docs/controllers-baselines.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector
+from umsctl.controllers.base import Controller
+from umsctl.exceptions import ParameterError
+from umsctl.plant.base import Plant
+
+#: diag(C) of Section 5.2, on Eq. 44's state (q_r, q_r', theta_L, theta_L', d1, d1', d2, d2').
+PAPER_C = (10.0, 10.0, 1.5, 1.5, 2.0, 2.0, 2.0, 2.0)
+#: Reaching gain eta of Section 5.2, in 1/s times the unit of s.
+PAPER_ETA = 300.0
+#: Boundary-layer width mu of Section 5.2, in the unit of s.
+PAPER_MU = 0.02
+
+
+class SlidingModeController(Controller):
+    r"""SMC with the scalar surface :math:`s = c^Tx_e` and a saturated reaching law (Eq. 42-43).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant the simulator integrates (coordinates :math:`(\theta_J, \theta_L, \delta_1,
+        \dots)`, one input).
+    q_desired : array_like, shape (n,), optional
+        :math:`\bar q_d`; default :math:`(\pi/2, \pi/4, 0, \dots)` (Eq. 45).
+    c : array_like, shape (2n,), optional
+        Positive surface weights on Eq. 44's state; default diag(C) of Section 5.2 (N = 2 modes
+        only: for other N give c).
+    eta : float
+        Reaching rate :math:`\eta > 0`, default 300.
+    mu : float
+        Boundary-layer width :math:`\mu > 0`, default 0.02.
+
+    Attributes
+    ----------
+    c : numpy.ndarray, shape (2n,)
+    eta, mu : float
+    state : PaperErrorState
+
+    Raises
+    ------
+    ParameterError
+        Bad ``c``, ``eta`` or ``mu``; a plant with more than one input.
+    """
+
+    name = "smc"
+
+    def __init__(self, plant: Plant, q_desired: Sequence[float] | np.ndarray | None = None, *,
+                 c: Sequence[float] | None = None, eta: float = PAPER_ETA, mu: float = PAPER_MU):
+        if plant.m != 1:
+            raise ParameterError(f"the scalar sliding surface needs one input, the plant has {plant.m}")
+        self.plant = plant
+        self.state = PaperErrorState(plant, q_desired)
+        self.c = positive_vector("c", c, PAPER_C, self.state.state_names)
+        self.eta = positive_scalar("eta", eta)
+        self.mu = positive_scalar("mu", mu)
+        self._cq = self.state.plant_rows(self.c[0::2])
+        self._cv = self.state.plant_rows(self.c[1::2])
+        self._q_d = self.state.q_d
+        self._b = plant.B[:, 0].copy()
+        self._xi_dot = np.zeros(0)
+
+    def surface(self, q: np.ndarray, v: np.ndarray) -> float:
+        """:math:`s = c^Tx_e` at the plant state (q, v)."""
+        return float(self._cq @ (q - self._q_d) + self._cv @ v)
+
+    def evaluate(self, t: float, q: np.ndarray, v: np.ndarray,
+                 xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`\\tau` (shape (1,), N m) at the plant state (q, v); no internal states."""
+        cqv = self._cq @ v
+        s = self._cq @ (q - self._q_d) + self._cv @ v
+        z = np.linalg.solve(self.plant.mass_matrix(q).T, self._cv)
+        cF = cqv - z @ self.plant.nonlinear_effects(q, v)
+        sat = min(1.0, max(-1.0, s / self.mu))
+        return np.array([-(cF + self.eta * sat) / (z @ self._b)]), self._xi_dot
