@@ -1,0 +1,42 @@
+"""Shared test fixtures."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+
+def _relative_error(actual: np.ndarray, expected: np.ndarray) -> float:
+    """Norm-wise relative error ||actual - expected|| / ||expected|| (Frobenius / 2-norm)."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    assert actual.shape == expected.shape, (actual.shape, expected.shape)
+    return float(np.linalg.norm(actual - expected) / np.linalg.norm(expected))
+
+
+@pytest.fixture
+def rel_err() -> Callable[[np.ndarray, np.ndarray], float]:
+    """The norm-wise relative error ``||a - e|| / ||e||`` of an array against a reference."""
+    return _relative_error
+
+
+def _sflfjm_states(n: int, count: int = 50, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Seeded random SFLFJM states (q, v) of length n with realistic magnitudes.
+
+    Angles theta_J, theta_L uniform in [-pi, pi] rad, modal amplitudes in [-2e-3, 2e-3] m,
+    angular rates in [-10, 10] rad/s, modal rates in [-1, 1] m/s.
+    """
+    rng = np.random.default_rng(seed)
+    states = []
+    for _ in range(count):
+        q = np.concatenate([rng.uniform(-np.pi, np.pi, 2), rng.uniform(-2e-3, 2e-3, n - 2)])
+        v = np.concatenate([rng.uniform(-10.0, 10.0, 2), rng.uniform(-1.0, 1.0, n - 2)])
+        states.append((q, v))
+    return states
+
+
+@pytest.fixture
+def sflfjm_states() -> Callable[..., list[tuple[np.ndarray, np.ndarray]]]:
+    """``sflfjm_states(n, count=50, seed=0)``: seeded random (q, v) pairs for an n-coordinate SFLFJM."""
+    return _sflfjm_states
