@@ -1,0 +1,94 @@
+r"""Performance metrics of a run, computed on the output signal and the torque.
+
+With output :math:`y(t)` (the tip coordinate :math:`q_r` for the SFLFJM), target :math:`y_d`
+and step :math:`\Delta = y_d - y(0)`:
+
+* settling time: the first time after which :math:`|y - y_d| \le 0.02|\Delta|` for the rest of
+  the run (None if the run ends outside the band or diverged);
+* overshoot: :math:`\max(0, \max_t\,\mathrm{sign}(\Delta)(y - y_d)) / |\Delta|` (a fraction);
+* IAE: :math:`\int_0^T |y - y_d|\,dt` (trapezoid), in the output's unit times s;
+* peak torque :math:`\max|\tau|` and RMS torque :math:`\sqrt{\frac1T\int_0^T\tau^2 dt}`, N m;
+* residual tip deflection: :math:`\max|\xi(L, t)|` over the last 20 % of the run, in m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Scalar metrics of a run (SI units); see the module docstring for definitions."""
+
+    settling_time: float | None
+    overshoot: float
+    iae: float
+    peak_torque: float
+    rms_torque: float
+    residual_tip_deflection: float | None
+
+    def as_dict(self) -> dict:
+        """Plain-dict form (JSON-ready)."""
+        return asdict(self)
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, target: float, band: float = 0.02) -> float | None:
+    """First time after which ``|y - target| <= band * |target - y[0]|`` until the end.
+
+    Parameters
+    ----------
+    t, y : numpy.ndarray, shape (T,)
+    target : float
+    band : float
+        Relative band (0.02 for the 2 % criterion).
+    """
+    tol = band * abs(target - y[0])
+    outside = np.flatnonzero(np.abs(y - target) > tol)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    return None if last == t.size - 1 else float(t[last + 1])
+
+
+def overshoot(y: np.ndarray, target: float) -> float:
+    """Largest excursion past the target as a fraction of the step (0 if none)."""
+    step = target - y[0]
+    if step == 0:
+        return 0.0
+    return float(max(0.0, np.max(np.sign(step) * (y - target))) / abs(step))
+
+
+def _integral(t: np.ndarray, f: np.ndarray) -> float:
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t))) if t.size > 1 else 0.0
+
+
+def compute_metrics(t: np.ndarray, y: np.ndarray, target: float, tau: np.ndarray,
+                    tip_deflection: np.ndarray | None, diverged: bool) -> Metrics:
+    """All metrics of a run.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (T,)
+        Times in s.
+    y : numpy.ndarray, shape (T,)
+        Output (rad for q_r).
+    target : float
+        Desired output.
+    tau : numpy.ndarray, shape (T, m)
+        Torques in N m.
+    tip_deflection : numpy.ndarray, shape (T,), optional
+        :math:`\\xi(L, t)` in m (None for a rigid robot).
+    diverged : bool
+        A diverged run has no settling time.
+    """
+    tau2 = np.sum(tau ** 2, axis=1)
+    duration = t[-1] - t[0] if t.size > 1 else 0.0
+    rms = float(np.sqrt(_integral(t, tau2) / duration)) if duration > 0 else float(np.sqrt(tau2.mean()))
+    residual = None
+    if tip_deflection is not None:
+        last = t >= t[0] + 0.8 * duration
+        residual = float(np.max(np.abs(tip_deflection[last])))
+    return Metrics(None if diverged else settling_time(t, y, target), overshoot(y, target),
+                   _integral(t, np.abs(y - target)), float(np.max(np.abs(tau))), rms, residual)
