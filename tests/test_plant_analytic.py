@@ -40,7 +40,7 @@ def test_table1_constants_as_printed():
 @pytest.mark.parametrize(("variant", "params", "n_modes"), CASES, ids=CASE_IDS)
 def test_mass_matrix_and_bias_match_appendix(variant, params, n_modes, plane, sflfjm_states, rel_err):
     plant, ref = _pair(variant, params, n_modes, plane)
-    assert plant.names == ref.names
+    assert plant.names == ref.names and plant.units == ref.units
     assert plant.input_names == ref.input_names
     np.testing.assert_array_equal(plant.B, ref.B)
     err_M = err_h = err_cor = 0.0

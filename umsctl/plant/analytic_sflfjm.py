@@ -227,6 +227,7 @@ class AnalyticSFLFJM(Plant):
         self.Phi0, self.Phix, self.Phi, self.Phixx = ig.phi0, ig.phix, ig.phiphi, ig.curvature
         self.tip, self.tip_slope = ig.tip, ig.tip_slope
         self.names = ("theta_J", "theta_L") + tuple(f"delta{i}" for i in range(1, N + 1))
+        self.units = ("rad", "rad") + ("m",) * N
         self.input_names = ("theta_J",)
         n = N + 2
         self.B = np.zeros((n, 1))
