@@ -40,3 +40,20 @@ def _sflfjm_states(n: int, count: int = 50, seed: int = 0) -> list[tuple[np.ndar
 def sflfjm_states() -> Callable[..., list[tuple[np.ndarray, np.ndarray]]]:
     """``sflfjm_states(n, count=50, seed=0)``: seeded random (q, v) pairs for an n-coordinate SFLFJM."""
     return _sflfjm_states
+
+
+def _central_difference(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+                        steps: np.ndarray) -> np.ndarray:
+    """Central differences (f(x + s_k e_k) - f(x - s_k e_k)) / 2 s_k, stacked on the last axis."""
+    cols = []
+    for k, step in enumerate(steps):
+        e = np.zeros_like(x)
+        e[k] = step
+        cols.append((f(x + e) - f(x - e)) / (2.0 * step))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.fixture
+def central_difference() -> Callable[..., np.ndarray]:
+    """``central_difference(f, x, steps)``: the derivative along x_k is the last axis."""
+    return _central_difference
