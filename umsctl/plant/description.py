@@ -25,6 +25,7 @@ import io
 import math
 import os
 import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -192,32 +193,44 @@ def _vector3(path: Path, elem: ET.Element, key: str) -> np.ndarray:
 
 
 def _build_pinocchio_model(path: Path, text: str) -> pin.Model:
-    """Pinocchio model from URDF text; its parse errors become one clear ModelError."""
-    captured = io.StringIO()
-    # urdfdom prints the useful detail to the C-level stderr: silence it and name the file instead.
-    with _silenced_stderr():
-        with contextlib.redirect_stderr(captured):
-            try:
-                return pin.buildModelFromXML(text)
-            except (ValueError, RuntimeError) as exc:
-                raise ModelError(f"{path}: not a valid URDF model for Pinocchio ({exc})") from None
+    """Pinocchio model from URDF text; urdfdom's errors become one clear ModelError.
+
+    urdfdom prints its diagnostics (line, link, value) to the C-level stderr, and some of them
+    are not fatal: a link whose ``<inertial>`` fails to parse (``mass="nan"``) is built without
+    it. Both kinds raise here, with urdfdom's own words, and nothing reaches stderr.
+    """
+    failure = ""
+    with _captured_c_stderr() as stderr:
+        try:
+            model = pin.buildModelFromXML(text)
+        except (ValueError, RuntimeError) as exc:
+            model, failure = None, str(exc)
+    errors = [line.strip()[len("Error:"):].strip() for line in stderr.getvalue().splitlines()
+              if line.strip().startswith("Error:")]
+    if model is None or errors:
+        raise ModelError(f"{path}: not a valid URDF model for Pinocchio ({'; '.join(errors) or failure})")
+    return model
 
 
 @contextlib.contextmanager
-def _silenced_stderr():
+def _captured_c_stderr():
+    """Redirect file descriptor 2 (where C++ code writes) into the yielded StringIO."""
+    captured = io.StringIO()
     try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
+        saved = os.dup(2)
+    except OSError:
+        yield captured
         return
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), fd)
-            yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            captured.write(tmp.read().decode("utf-8", errors="replace"))
 
 
 def load_description(path: str | os.PathLike, *, actuated: list[str] | tuple[str, ...] | None = None,
@@ -257,6 +270,11 @@ def load_description(path: str | os.PathLike, *, actuated: list[str] | tuple[str
     model = _build_pinocchio_model(path, text)
     joint_types = {j.get("name"): j.get("type") for j in root.iter("joint")}
     links = {ln.get("name"): ln for ln in root.iter("link")}
+    for name, link in links.items():
+        mass = link.find("inertial/mass")
+        raw = None if mass is None else mass.get("value", "")
+        if raw is not None and not float(raw) >= 0.0:  # urdfdom has parsed it; it allows < 0
+            raise ModelError(f"{path}: <link name={name!r}> <mass value={raw!r}> must be >= 0")
     for jid in range(1, model.njoints):
         name = model.names[jid]
         if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:

@@ -66,12 +66,16 @@ class PinocchioPlant(Plant):
         self.layers: list[FlexibleLinkLayer] = []
         for spec in description.flexible_links:
             n = spec.n_modes if n_modes is None else int(n_modes)
+            where = f"{description.path}: <umsctl:flexible_link link={spec.link!r}>"
             if n < 1:
-                raise ParameterError(f"number of modes must be >= 1, got {n_modes}")
+                raise ParameterError(f"{where}: n_modes={n_modes!r} must be >= 1")
             jid = self.model.getJointId(spec.joint)
             g_local = self.model.jointPlacements[jid].rotation.T @ g
-            layer = FlexibleLinkLayer(spec, n, self.model.joints[jid].idx_v, len(names),
-                                      spec.tip_mass, spec.tip_inertia, g_local)
+            try:
+                layer = FlexibleLinkLayer(spec, n, self.model.joints[jid].idx_v, len(names),
+                                          spec.tip_mass, spec.tip_inertia, g_local)
+            except ParameterError as exc:  # e.g. rounded mode constants with n_modes != 2
+                raise ParameterError(f"{where}: {exc}") from None
             names += [f"{spec.coordinates}{i}" for i in range(1, n + 1)]
             self.layers.append(layer)
         self.names = tuple(names)
