@@ -201,7 +201,7 @@ def test_smc_nonlinear_reaching_matches_closed_form(plant, tip):
     y = simulate_nonlinear(plant, smc, q0, v0, 0.08, t)
     s = np.array([smc.surface(y[:4, k], y[4:, k]) for k in range(len(t))])
     expected = np.where(t < t1, s0 + 300.0 * t, -0.02 * np.exp(-15000.0 * (t - t1)))
-    np.testing.assert_allclose(s, expected, rtol=0, atol=2e-5 * abs(s0))
+    np.testing.assert_allclose(s, expected, rtol=0, atol=1e-7)    # measured 1.6e-9
 
 
 def test_smc_linearised_closed_loop(plant, lin):
