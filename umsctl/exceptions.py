@@ -26,3 +26,7 @@ class ClassificationError(UmsctlError):
 
 class ScenarioError(UmsctlError):
     """A scenario file is malformed or inconsistent."""
+
+
+class ViewerError(UmsctlError):
+    """The viewer cannot start (port in use, bad host), lost its server, or got bad run data."""
