@@ -27,6 +27,8 @@ with :math:`a(\theta) = g^T R_0 R_z(\theta) e_y`, :math:`R_0` the joint's fixed 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from umsctl.exceptions import ParameterError
@@ -84,6 +86,15 @@ class FlexibleLinkLayer:
         self.Md_inv = np.linalg.inv(Md)
         self.Md_inv_c = self.Md_inv @ self.c
         self.c_Md_inv_c = float(self.c @ self.Md_inv_c)
+        # Stacked so that each call needs one matrix product (numpy's per-call overhead dominates
+        # at this size): S delta = (W delta, K_delta delta, s^T delta) for h, and for forward
+        # dynamics, with E = (c^T M_delta^-1; M_delta^-1),
+        # R delta = (W delta, s^T delta, -E K_delta delta, -E W delta).
+        self.S = np.vstack([self.W, self.Kd, self.s])
+        E = np.vstack([self.Md_inv_c, self.Md_inv])
+        self.R = np.vstack([self.W, self.s, -E @ self.Kd, -E @ self.W])
+        self.E_s = E @ self.s
+        self.has_gravity = self.gx != 0.0 or self.gy != 0.0
 
     def gravity_terms(self, theta: float) -> tuple[float, float]:
         r"""(a, a') with :math:`a(\theta) = g^T R_0 R_z(\theta) e_y`, in m/s^2."""
@@ -92,20 +103,76 @@ class FlexibleLinkLayer:
 
     def add_mass(self, M: np.ndarray, q: np.ndarray) -> None:
         """Add the layer's inertia into M (n, n) in place."""
-        d = q[self.sd]
         it, sd = self.it, self.sd
-        M[it, it] += d @ self.W @ d
+        M[it, it] += self.quadratic_inertia(q)
         M[it, sd] += self.c
         M[sd, it] += self.c
         M[sd, sd] += self.Md
 
+    def quadratic_inertia(self, q: np.ndarray) -> float:
+        r""":math:`\delta^T W\delta` in kg m^2, the configuration-dependent part of M[theta, theta]."""
+        d = q[self.sd]
+        return float(d.dot(self.W.dot(d)))
+
+    def bias_parts(self, q: np.ndarray, v: np.ndarray) -> tuple[float, np.ndarray]:
+        r"""The layer's share of h, with few numpy calls.
+
+        Returns
+        -------
+        h_theta : float
+            :math:`2\dot\theta(W\delta)^T\dot\delta - a'(\theta)s^T\delta`, in N m.
+        h_delta : numpy.ndarray, shape (N,)
+            :math:`K_\delta\delta - \dot\theta^2W\delta - a(\theta)s`, in N (a new array).
+        """
+        N = self.n_modes
+        y = self.S.dot(q[self.sd])
+        Wd = y[:N]
+        w = float(v[self.it])
+        h_theta = 2.0 * w * float(Wd.dot(v[self.sd]))
+        h_delta = y[N:2 * N] - (w * w) * Wd
+        if self.has_gravity:
+            th = float(q[self.it])
+            st, ct = math.sin(th), math.cos(th)
+            h_theta += (self.gx * ct + self.gy * st) * float(y[2 * N])  # -a'(theta) s^T delta
+            h_delta -= (-self.gx * st + self.gy * ct) * self.s          # -a(theta) s
+        return h_theta, h_delta
+
+    def elimination_parts(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, np.ndarray]:
+        r"""The layer's terms in forward dynamics by elimination of its constant modal block.
+
+        With :math:`\ddot\delta = -M_\delta^{-1}(h_\delta + c\,\ddot\theta)`, the joint sees
+        the inertia and force below (the Schur complement), and then
+        :math:`\ddot\delta = -M_\delta^{-1}h_\delta - M_\delta^{-1}c\,\ddot\theta`.
+
+        Returns
+        -------
+        force : float
+            :math:`c^TM_\delta^{-1}h_\delta - h_\theta` in N m, to add to the joint's force.
+        inertia : float
+            :math:`\delta^TW\delta - c^TM_\delta^{-1}c` in kg m^2, to add to its armature.
+        minus_Md_inv_h : numpy.ndarray, shape (N,)
+            :math:`-M_\delta^{-1}h_\delta` in m/s^2 (a view).
+        """
+        N = self.n_modes
+        d = q[self.sd]
+        y = self.R.dot(d)
+        Wd = y[:N]
+        w = float(v[self.it])
+        h_theta = 2.0 * w * float(Wd.dot(v[self.sd]))
+        minus_E_h = y[N + 1:2 * N + 2] - (w * w) * y[2 * N + 2:]   # -E h_delta without gravity
+        if self.has_gravity:
+            th = float(q[self.it])
+            st, ct = math.sin(th), math.cos(th)
+            h_theta += (self.gx * ct + self.gy * st) * float(y[N])      # -a'(theta) s^T delta
+            minus_E_h += (-self.gx * st + self.gy * ct) * self.E_s       # -E (-a(theta) s)
+        return (-float(minus_E_h[0]) - h_theta, float(Wd.dot(d)) - self.c_Md_inv_c,
+                minus_E_h[1:])
+
     def add_bias(self, h: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
         """Add the layer's Coriolis, centrifugal, stiffness and gravity forces into h (n,)."""
-        d, dd, w = q[self.sd], v[self.sd], v[self.it]
-        Wd = self.W @ d
-        a, da = self.gravity_terms(q[self.it])
-        h[self.it] += 2.0 * w * (Wd @ dd) - da * (self.s @ d)
-        h[self.sd] += self.Kd @ d - (w * w) * Wd - a * self.s
+        h_theta, h_delta = self.bias_parts(q, v)
+        h[self.it] += h_theta
+        h[self.sd] += h_delta
 
     def add_mass_derivatives(self, dM: np.ndarray, q: np.ndarray) -> None:
         """Add dM/dq (n, n, n), ``dM[:, :, k] = dM/dq_k``, in place."""

@@ -103,25 +103,46 @@ class PinocchioPlant(Plant):
         self.B = np.zeros((n, len(self.input_names)))
         for col, name in enumerate(self.input_names):
             self.B[self.index(name), col] = 1.0
-        self._a_rigid = np.zeros(self.nr)
+        # Fast paths (numpy's per-call overhead dominates at this size). Springs and inputs act
+        # on joints only (description.py checks their names), so they are kept as scalar lists
+        # on the rigid coordinates, and the modal generalised force is zero.
+        self._inputs = [(self.index(name), col) for col, name in enumerate(self.input_names)]
+        self._springs = [(self.index(s.joint), -1 if s.other is None else self.index(s.other),
+                          s.stiffness, s.rest) for s in description.springs]
+        self._M_const = np.zeros((n, n))
+        for layer in self.layers:
+            layer.add_mass(self._M_const, np.zeros(n))
+        self._f_rigid = np.zeros(self.nr)  # scratch: the rigid generalised forces for aba
+
+    def _spring_forces(self, q: np.ndarray) -> list[float]:
+        """Spring forces K_s (q - q0) on the rigid coordinates, as a list of nr floats."""
+        f = [0.0] * self.nr
+        for i, j, k, rest in self._springs:
+            x = k * (float(q[i]) - (float(q[j]) if j >= 0 else 0.0) - rest)
+            f[i] += x
+            if j >= 0:
+                f[j] -= x
+        return f
 
     # -- the Plant interface ---------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         nr = self.nr
-        M = np.zeros((self.n, self.n))
+        M = self._M_const.copy()
         M[:nr, :nr] = pin.crba(self.model, self.data, q[:nr])
         for layer in self.layers:
-            layer.add_mass(M, q)
+            M[layer.it, layer.it] += layer.quadratic_inertia(q)
         return M
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         nr = self.nr
-        h = np.zeros(self.n)
+        h = np.empty(self.n)
         h[:nr] = pin.nonLinearEffects(self.model, self.data, q[:nr], v[:nr])
-        if self.has_springs:
-            h += self.K_spring @ q - self.spring_offset
+        if self._springs:
+            for i, force in enumerate(self._spring_forces(q)):
+                h[i] += force
         for layer in self.layers:
-            layer.add_bias(h, q, v)
+            h_theta, h[layer.sd] = layer.bias_parts(q, v)
+            h[layer.it] += h_theta
         return h
 
     def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
@@ -151,26 +172,27 @@ class PinocchioPlant(Plant):
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         nr = self.nr
-        f = self.B @ tau
-        if self.has_springs:
-            f -= self.K_spring @ q - self.spring_offset
+        f = [-force for force in self._spring_forces(q)]
+        for row, col in self._inputs:
+            f[row] += float(tau[col])
         if not self.layers:
-            return pin.aba(self.model, self.data, q, v, f)
+            return pin.aba(self.model, self.data, q, v, np.array(f))
         armature = self.base_armature.copy()
-        h = np.zeros(self.n)
-        for layer in self.layers:
-            layer.add_bias(h, q, v)
-            d = q[layer.sd]
-            hd = f[layer.sd] - h[layer.sd]              # modal generalised force
-            armature[layer.it] += d @ layer.W @ d - layer.c_Md_inv_c
-            f[layer.it] -= layer.Md_inv_c @ hd       # Schur complement of the modal block
+        eliminated = []
+        for layer in self.layers:  # Schur complement of the constant modal block
+            force, inertia, minus_Md_inv_h = layer.elimination_parts(q, v)
+            armature[layer.it] += inertia
+            f[layer.it] += force
+            eliminated.append(minus_Md_inv_h)
+        f_rigid = self._f_rigid
+        f_rigid[:] = f
         self.model.armature = armature
         try:
-            a = np.empty(self.n)
-            a[:nr] = pin.aba(self.model, self.data, q[:nr], v[:nr], f[:nr] - h[:nr])
+            a_rigid = pin.aba(self.model, self.data, q[:nr], v[:nr], f_rigid)
         finally:
             self.model.armature = self.base_armature
-        for layer in self.layers:
-            a[layer.sd] = layer.Md_inv @ (f[layer.sd] - h[layer.sd]) - layer.Md_inv_c * a[layer.it]
+        a = np.empty(self.n)
+        a[:nr] = a_rigid
+        for layer, minus_Md_inv_h in zip(self.layers, eliminated):
+            a[layer.sd] = minus_Md_inv_h - layer.Md_inv_c * float(a_rigid[layer.it])
         return a
-
