@@ -1,6 +1,6 @@
 """The argparse subcommands of ``umsctl``; each ``run_*`` takes the parsed arguments.
 
-Subcommands: ``linearize``, ``modes``.
+Subcommands: ``linearize``, ``modes``, ``classify``, ``simulate``, ``compare``, ``view``.
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ import ast
 import json
 import math
 import operator
+import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +35,7 @@ def _add_model_arguments(p: argparse.ArgumentParser) -> None:
 def _plant_from_args(args: argparse.Namespace) -> PinocchioPlant:
     if args.n_modes is not None and args.n_modes < 1:
         raise ParameterError(f"--n-modes must be >= 1, got {args.n_modes}")
-    actuated = None if args.actuated is None else [s for s in args.actuated.split(",") if s]
+    actuated = _names(args.actuated)
     return load_plant(args.model, variant=args.variant, n_modes=args.n_modes, plane=args.plane,
                       actuated=actuated)
 
@@ -135,6 +137,100 @@ def run_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [s.strip() for s in text.split(",") if s.strip()]
+
+
+def run_classify(args: argparse.Namespace) -> int:
+    from umsctl.ums.classify import classify
+
+    plant = _plant_from_args(args)
+    design = plant if args.coordinates == "joint" else design_coordinates(plant)
+    result = classify(design, _names(args.external))
+    if args.json:
+        print(result.to_json())
+    else:
+        print(f"{args.model}: {result.summary()}")
+    return 0
+
+
+def run_view(args: argparse.Namespace) -> int:
+    from umsctl.viz.cli import load_plant_for_view, view_command
+
+    if args.n_modes is not None and args.n_modes < 1:
+        raise ParameterError(f"--n-modes must be >= 1, got {args.n_modes}")
+    plant = load_plant_for_view(args.model, variant=args.variant, n_modes=args.n_modes, plane=args.plane,
+                                actuated=_names(args.actuated), package_dirs=args.package_dir)
+    design = design_coordinates(plant)
+    q, _ = parse_state(args.at, design, _default_state(design))
+    return view_command(design, q, args)
+
+
+def _progress_bar(label: str, t_final: float, quiet: bool):
+    """A tqdm bar over simulated time on a terminal; None (no output) otherwise."""
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=round(t_final, 6), desc=label, unit="s", unit_scale=False, leave=True,
+               bar_format="{desc:>24}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s sim [{elapsed}]")
+
+    def update(t: float) -> None:
+        bar.n = min(round(t, 6), bar.total)
+        bar.refresh()
+    return bar, update
+
+
+def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
+    from umsctl.simulation.results_io import metrics_table, write_results
+    from umsctl.simulation.runner import build_plant, run_controller
+    from umsctl.simulation.scenario import load_scenario
+
+    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise ParameterError(f"--t-final must be > 0, got {args.t_final}")
+    scenario = load_scenario(args.scenario)
+    specs = scenario.controllers if labels is None else [scenario.controller(x) for x in labels]
+    plant = build_plant(scenario.plant, scenario.path)
+    t_final = args.t_final or scenario.settings.t_final
+    outcomes = []
+    for spec in specs:
+        bar, update = _progress_bar(spec.label, t_final, args.json)
+        try:
+            outcomes.append(run_controller(scenario, spec, plant, args.t_final, progress=update))
+        finally:
+            if bar is not None:
+                bar.close()
+    summary = {"scenario": str(scenario.path), "title": scenario.title,
+               "results": [o.summary() for o in outcomes]}
+    if args.out:
+        from umsctl.simulation.figures import write_figures
+
+        out = Path(args.out)
+        written = write_results(out, scenario.path, outcomes, plant.names, plant.units, summary)
+        if args.command == "compare":
+            written += write_figures(out, outcomes)
+        summary["files"] = [str(p) for p in written]
+    from umsctl.viz.cli import playback_command
+
+    summary.update(playback_command(plant, [(o.label, o.result.t, o.result.q) for o in outcomes], args))
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{scenario.title}  ({scenario.path})")
+    print(metrics_table(summary["results"]))
+    if args.out:
+        print(f"wrote {len(summary['files'])} files to {args.out}")
+    return 0
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    return _run_scenario(args, [args.controller] if args.controller else None)
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    return _run_scenario(args, None)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``umsctl`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(prog="umsctl", description=__doc__.split("\n")[0].strip())
@@ -150,4 +246,32 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_arguments(p)
     p.add_argument("--at", metavar="STATE", help="configuration (default as for linearize)")
     p.set_defaults(run=run_modes)
+
+    p = sub.add_parser("classify", help="check Assumptions 1-3 and report the UMS class")
+    _add_model_arguments(p)
+    p.add_argument("--external", help="comma-separated external coordinates (default: the actuated ones)")
+    p.add_argument("--coordinates", choices=("tip", "joint"), default="tip",
+                   help="tip: the paper's q_r coordinates where the model has them (default); joint: the URDF's")
+    p.set_defaults(run=run_classify)
+
+    from umsctl.viz.cli import add_playback_arguments, add_view_arguments
+
+    p = sub.add_parser("view", help="show a model at a configuration in the meshcat viewer (or --html)")
+    _add_model_arguments(p)
+    p.add_argument("--at", metavar="STATE", help="configuration (default as for linearize)")
+    add_view_arguments(p)
+    p.set_defaults(run=run_view)
+
+    for name, help_, fn in (("simulate", "simulate a scenario's controllers (or one with --controller)", run_simulate),
+                            ("compare", "simulate every controller of a scenario and write the figures", run_compare)):
+        p = sub.add_parser(name, help=help_)
+        p.add_argument("scenario", help="scenario TOML file (see sims/ and docs/scenarios.md)")
+        if name == "simulate":
+            p.add_argument("--controller", help="label (or type) of one controller of the scenario")
+        p.add_argument("--t-final", type=float, help="override the scenario's duration, s")
+        p.add_argument("--out", help="folder for time series (CSV), metrics.json/.md" +
+                       (" and the figures" if name == "compare" else ""))
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        add_playback_arguments(p)
+        p.set_defaults(run=fn)
     return parser
