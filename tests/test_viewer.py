@@ -12,6 +12,7 @@ import argparse
 import base64
 import importlib.metadata
 import ipaddress
+import json
 import os
 import re
 import signal
@@ -155,10 +156,10 @@ def test_static_html_plays_offline(plant, tmp_path):
     runs = [(label, t, q @ np.linalg.inv(design.T).T) for label, t, q in synthetic_runs(plant, 2)]
     path = tmp_path / "runs.html"
     info = write_html(path, design, runs)
-    assert info.labels == ("PD", "LQR") and info.deflection_scale == 5.0
+    assert info.labels == ("PD", "LQR") and info.deflection_scale == 10.0
     text = path.read_text()
     assert "127.0.0.1" not in text and "viewer.connect" not in text   # no server needed
-    assert "deflection drawn &times;5" in text
+    assert "deflection drawn &times;10" in text
     assert not list(tmp_path.glob(".*.tmp"))        # the atomic write left no temporary
     first = screenshot(path.as_uri(), 800, tmp_path / "a.png")
     second = screenshot(path.as_uri(), 3200, tmp_path / "b.png")
@@ -190,7 +191,7 @@ def test_playback_command_serves_until_a_browser_has_the_scene(plant, tmp_path, 
     assert wait_until(lambda: printed.append(capsys.readouterr().out) or
                       "waiting for a browser" in "".join(printed), 30), printed
     assert f"viewer: http://127.0.0.1:{port}/static/" in "".join(printed)
-    assert "deflection drawn x10" in "".join(printed)
+    assert "deflection drawn x20" in "".join(printed)
     rgb = screenshot(f"http://127.0.0.1:{port}/static/", 1500, tmp_path / "a.png")
     worker.join(20)
     assert not worker.is_alive(), "the viewer kept serving after the browser got the scene"
@@ -300,3 +301,35 @@ def test_missing_meshes_still_show_the_model(tmp_path, double_pendulum_urdf):
 def test_html_into_a_missing_folder_is_a_clear_error(plant, tmp_path):
     with pytest.raises(ViewerError, match="does not exist"):
         write_html(tmp_path / "no" / "such.html", plant, synthetic_runs(plant))
+
+
+# -- command-line entry points ---------------------------------------------------------------
+def test_view_command_html_and_json(plant, tmp_path, capsys):
+    from umsctl.viz.cli import add_view_arguments, view_command
+
+    parser = argparse.ArgumentParser()
+    add_view_arguments(parser)
+    parser.add_argument("--json", action="store_true")
+    out = tmp_path / "view.html"
+    args = parser.parse_args(["--html", str(out), "--json", "--deflection-scale", "100"])
+    assert view_command(plant, np.array([0.2, 0.3, 1e-3, 0.0]), args) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out) == {"html": str(out), "deflection_scale": 100.0}
+    assert "deflection drawn x100" in captured.err and out.is_file()
+
+
+def test_playback_command_does_nothing_without_its_options(plant):
+    parser = argparse.ArgumentParser()
+    add_playback_arguments(parser)
+    assert playback_command(plant, synthetic_runs(plant), parser.parse_args([])) == {}
+
+
+def test_keep_open_serves_until_ctrl_c():
+    with start_viewer() as viewer:
+        started = time.monotonic()
+        timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        viewer.wait_until_interrupted()      # returns on Ctrl-C (SIGINT), not before
+        timer.join()
+        assert time.monotonic() - started >= 0.3
+        assert viewer.alive

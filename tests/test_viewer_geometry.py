@@ -141,8 +141,8 @@ def test_max_deflection_matches_reference(arm):
     assert arm.max_deflection(q)[0] == pytest.approx(expected, rel=1e-12)
 
 
-@pytest.mark.parametrize("w,scale", [(1e-3, 20.0), (3e-5, 1000.0), (1.4e-3, 20.0), (6e-4, 50.0),
-                                     (0.0, 1.0), (0.5, 1.0), (float("nan"), 1.0)])
+@pytest.mark.parametrize("w,scale", [(1e-3, 50.0), (3e-5, 2000.0), (7.5e-5, 1000.0), (1.4e-3, 50.0),
+                                     (6e-4, 100.0), (0.0, 1.0), (0.5, 1.0), (float("nan"), 1.0)])
 def test_auto_deflection_scale(w, scale):
     assert auto_deflection_scale(w, L) == scale
 

@@ -204,7 +204,7 @@ def animate(plant: Plant, runs: list[Run], *, viewer: Viewer | None = None,
         returned :class:`Playback`.
     deflection_scale : float, optional
         Magnification of the flexible links' deflection (>= 0). Default: the
-        largest deflection over all runs is drawn at about 10 % of the link length (see
+        largest deflection over all runs is drawn at 10-25 % of the link length (see
         :func:`umsctl.viz.flexible.auto_deflection_scale`).
     fps : float
         Animation frames per second (> 0).
@@ -281,16 +281,6 @@ class _Layout:
 
 def _layout(arm: ArmModel, frames: list[np.ndarray], scale: float) -> _Layout:
     """Arms side by side along the screen's horizontal, labels below them, camera framing all."""
-    # Extent of the motion, from a subsample of the frames of every run.
-    sample = np.vstack([f[:: max(1, len(f) // 200)] for f in frames] + [f[-1:] for f in frames])
-    reach, lowest = 0.0, 0.0
-    for q in sample:
-        centres, radii = arm.bounding_spheres(q, scale)
-        reach = max(reach, float(np.max(np.linalg.norm(centres, axis=1) + radii)),
-                    float(np.linalg.norm(arm.tip(q, scale))))
-        lowest = min(lowest, float(np.min(centres[:, 2] - radii)))
-    reach = 1.05 * reach + 0.01
-
     axis = arm.motion_axis()
     if abs(axis[2]) > 0.9:      # motion in a horizontal plane: look from above, tilted
         view = _unit(np.array([-0.55, 0.0, 1.0]))
@@ -302,13 +292,26 @@ def _layout(arm: ArmModel, frames: list[np.ndarray], scale: float) -> _Layout:
     up_screen = np.cross(right, -view)
     text_up = _unit(up_screen - np.dot(up_screen, axis) * axis)
 
+    # Extent of the motion along right and text_up (m), from a subsample of every run's frames.
+    sample = np.vstack([f[:: max(1, len(f) // 200)] for f in frames] + [f[-1:] for f in frames])
+    lo, hi, lowest = np.full(2, np.inf), np.full(2, -np.inf), np.inf
+    for q in sample:
+        centres, radii = arm.bounding_spheres(q, scale)
+        centres, radii = np.vstack([centres, arm.tip(q, scale)]), np.append(radii, 0.0)
+        ab = centres @ np.column_stack([right, text_up])
+        lo = np.minimum(lo, (ab - radii[:, None]).min(axis=0))
+        hi = np.maximum(hi, (ab + radii[:, None]).max(axis=0))
+        lowest = min(lowest, float(np.min(centres[:, 2] - radii)))
+    size = float(max(hi - lo))
+    label_height = 0.18 * size
+    label_width = 3.0 * label_height          # about the plate of a short label
+    label_centre = 0.5 * (lo[0] + hi[0]) * right + (lo[1] - 0.7 * label_height) * text_up
+    spacing = 1.15 * max(hi[0] - lo[0], label_width)
+
     n = len(frames)
-    offsets = [(i - (n - 1) / 2) * 2.3 * reach * right for i in range(n)]
-    label_height = 0.2 * reach
-    label_centre = -(reach + 0.6 * label_height) * text_up
-    corners = [o + a * reach * right + b * reach * text_up for o in offsets
-               for a in (-1, 1) for b in (-1, 1)]
-    corners += [o + label_centre + a * 1.5 * label_height * right - 0.5 * label_height * text_up
+    offsets = [(i - (n - 1) / 2) * spacing * right for i in range(n)]
+    corners = [o + a * right + b * text_up for o in offsets for a in (lo[0], hi[0]) for b in (lo[1], hi[1])]
+    corners += [o + label_centre + a * 0.5 * label_width * right - 0.5 * label_height * text_up
                 for o in offsets for a in (-1, 1)]
     centre, camera = _fit_camera(np.array(corners), view, right, up_screen, text_up)
     return _Layout(offsets, right, text_up, label_centre, label_height, centre, camera,

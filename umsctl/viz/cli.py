@@ -48,7 +48,7 @@ def _add_server_arguments(parser: argparse.ArgumentParser) -> None:
                         help="open the viewer page in the default web browser")
     parser.add_argument("--deflection-scale", type=float, metavar="S",
                         help="magnification of the flexible links' deflection (default: the "
-                             "largest deflection drawn at about 10%% of the link length)")
+                             "largest deflection drawn at 10-25%% of the link length)")
     parser.add_argument("--package-dir", action="append", default=[], metavar="DIR",
                         help="folder containing the packages of package:// mesh paths (repeatable)")
 

@@ -29,8 +29,8 @@ from umsctl.plant.modes import ClampedFreeModes
 
 #: Default number of segments of a drawn flexible link.
 DEFAULT_SEGMENTS = 24
-#: The default deflection scale makes the largest drawn deflection about this fraction of L.
-VISIBLE_FRACTION = 0.1
+#: The default deflection scale draws the largest deflection at up to this fraction of L.
+VISIBLE_FRACTION = 0.25
 
 
 def deflection(modes: ClampedFreeModes, delta: np.ndarray, x: np.ndarray, derivative: int = 0) -> np.ndarray:
@@ -127,7 +127,7 @@ def attached_transform(modes: ClampedFreeModes, delta: np.ndarray, scale: float,
 
 
 def auto_deflection_scale(max_deflection: float, length: float) -> float:
-    """Default deflection scale: the largest drawn deflection about 10 % of the link length.
+    """Default deflection scale: the largest drawn deflection at 10-25 % of the link length.
 
     Parameters
     ----------
@@ -139,8 +139,9 @@ def auto_deflection_scale(max_deflection: float, length: float) -> float:
     Returns
     -------
     float
-        ``0.1 L / max_deflection`` rounded down to 1, 2 or 5 times a power of ten, and never
-        below 1 (no shrinking); 1 when there is no deflection.
+        ``0.25 L / max_deflection`` rounded down to 1, 2 or 5 times a power of ten (so the
+        largest drawn deflection is 10-25 % of L), and never below 1 (no shrinking); 1 when
+        there is no deflection.
     """
     if not max_deflection > 0.0 or not math.isfinite(max_deflection):
         return 1.0
