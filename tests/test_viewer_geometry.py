@@ -164,6 +164,10 @@ def test_run_validation_before_any_server(plant):
         animate(plant, [])
     with pytest.raises(ParameterError, match="deflection scale"):
         animate(plant, [("A", t, q)], deflection_scale=-1.0)
+    with pytest.raises(ParameterError, match="fps"):
+        animate(plant, [("A", t, q)], fps=0.0)
+    with pytest.raises(ParameterError, match="n_segments"):
+        animate(plant, [("A", t, q)], n_segments=5)
 
 
 def test_design_coordinates_map_back(plant):

@@ -26,7 +26,7 @@ import meshcat.animation
 import meshcat.transformations as mtf
 import numpy as np
 
-from umsctl.exceptions import ViewerError
+from umsctl.exceptions import ParameterError, ViewerError
 from umsctl.plant.base import Plant
 from umsctl.plant.coordinates import TransformedPlant
 from umsctl.plant.pinocchio_plant import PinocchioPlant
@@ -229,9 +229,9 @@ def animate(plant: Plant, runs: list[Run], *, viewer: Viewer | None = None,
     if T is not None:
         checked = [(label, t, q @ T.T) for label, t, q in checked]
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ViewerError(f"fps must be a finite number > 0, got {fps!r}")
+        raise ParameterError(f"fps must be a finite number > 0, got {fps!r}")
     if int(n_segments) < 20:
-        raise ViewerError(f"n_segments must be >= 20 for a smooth link, got {n_segments!r}")
+        raise ParameterError(f"n_segments must be >= 20 for a smooth link, got {n_segments!r}")
     arm = ArmModel(base, int(n_segments), package_dirs)
 
     if not arm.has_flexible_links:

@@ -136,7 +136,8 @@ def _serve(playback: Playback, args: argparse.Namespace, out: TextIO) -> None:
     except KeyboardInterrupt:
         return
     time.sleep(HANDOVER_SECONDS)
-    print("the browser has the scene (it keeps playing there); viewer server stopped", file=out)
+    print("the browser has the scene; viewer server stopped (the page keeps the scene but "
+          "cannot be reloaded)", file=out)
 
 
 def view_command(plant: Plant, q: np.ndarray, args: argparse.Namespace, *,
