@@ -212,14 +212,16 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
         summary["files"] = [str(p) for p in written]
     from umsctl.viz.cli import playback_command
 
-    summary.update(playback_command(plant, [(o.label, o.result.t, o.result.q) for o in outcomes], args))
-    if args.json:
+    runs = [(o.label, o.result.t, o.result.q) for o in outcomes]
+    if args.json:  # stdout carries only the JSON object, which includes the viewer's record
+        summary.update(playback_command(plant, runs, args))
         print(json.dumps(summary))
         return 0
     print(f"{scenario.title}  ({scenario.path})")
     print(metrics_table(summary["results"]))
     if args.out:
         print(f"wrote {len(summary['files'])} files to {args.out}")
+    playback_command(plant, runs, args)  # after the table: --view blocks until a browser has it
     return 0
 
 
