@@ -12,6 +12,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
+from umsctl.controllers._paper_state import set_point
 from umsctl.controllers.lqr import LQRController, care_gain
 from umsctl.controllers.pd import PDController
 from umsctl.controllers.sliding_mode import SlidingModeController
@@ -19,6 +20,7 @@ from umsctl.exceptions import ParameterError
 from umsctl.plant.coordinates import tip_coordinates
 from umsctl.plant.linearization import linearize
 from umsctl.plant.loading import load_plant
+from umsctl.trajectories import Reference, Regulation
 
 NO_XI = np.zeros(0)
 QBAR_D = np.array([np.pi / 2, np.pi / 4, 0.0, 0.0])
@@ -341,3 +343,28 @@ def test_lqr_rejects_a_desired_state_that_is_not_an_equilibrium():
     vertical = load_plant("sflfjm", variant="paper", plane="vertical")
     with pytest.raises(ParameterError, match="not an equilibrium"):
         LQRController(vertical)
+
+
+class _Ramp(Reference):
+    """A time-varying reference (not a regulation)."""
+
+    n = 4
+
+    def derivatives(self, t):
+        return QBAR_D * t, QBAR_D, np.zeros(4), np.zeros(4)
+
+
+def test_set_point_from_reference(plant, tip):
+    """Regulation in paper or plant coordinates gives qbar_d; other references are refused."""
+    assert set_point(plant, None) is None
+    target = np.array([1.0, 0.3, 1e-4, 0.0])
+    np.testing.assert_array_equal(set_point(plant, Regulation(target, names=tip.names)), target)
+    np.testing.assert_array_equal(set_point(plant, Regulation(target)), target)
+    np.testing.assert_allclose(set_point(plant, Regulation(tip.to_base(target), names=plant.names)),
+                               target, rtol=1e-14, atol=1e-18)
+    pd = PDController(plant, set_point(plant, Regulation(target, names=tip.names)))
+    assert pd.evaluate(0.0, tip.to_base(target), np.zeros(4), NO_XI)[0][0] == pytest.approx(0, abs=1e-15)
+    with pytest.raises(ParameterError, match="constant set point .*_Ramp"):
+        set_point(plant, _Ramp())
+    with pytest.raises(ParameterError, match=r"coordinates \(a, b, c, d\)"):
+        set_point(plant, Regulation(target, names=("a", "b", "c", "d")))

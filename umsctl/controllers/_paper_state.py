@@ -21,6 +21,7 @@ import numpy as np
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
 from umsctl.plant.coordinates import tip_coordinates
+from umsctl.trajectories import Reference, Regulation
 
 
 def _fmt(value: object) -> str:
@@ -156,3 +157,43 @@ class PaperErrorState:
         """The plant's (q, v), each shape (n,), for an error state ``x_e`` in Eq. 44 order."""
         x_e = np.asarray(x_e, dtype=float)
         return self.tip.to_base(self.qbar_d + x_e[0::2]), self.tip.to_base(x_e[1::2])
+
+
+def set_point(plant: Plant, reference: Reference | None) -> np.ndarray | None:
+    r"""The desired :math:`\bar q_d` of a regulation reference, for the baselines.
+
+    PD, SMC and LQR of Section 5 are regulators: the reference must be a constant set point
+    (:class:`~umsctl.trajectories.Regulation`). It may be written in the paper's coordinates
+    :math:`(q_r, \theta_L, \delta_1, \dots)`, in the plant's own (then converted with
+    :math:`T^{-1}`), or carry no names (then it is taken as the paper's coordinates).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant the simulator integrates.
+    reference : Reference or None
+        None selects the paper's :math:`(\pi/2, \pi/4, 0, \dots)`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,), or None
+
+    Raises
+    ------
+    ParameterError
+        A time-varying reference, or one in other coordinates or of the wrong size.
+    """
+    if reference is None:
+        return None
+    if not isinstance(reference, Regulation):
+        raise ParameterError(f"the PD, SMC and LQR baselines regulate to a constant set point (Section 5): "
+                             f"give a regulation reference, got {type(reference).__name__}")
+    q_d = reference.derivatives(0.0)[0]
+    names = None if reference.names is None else tuple(reference.names)
+    tip = tip_coordinates(plant)
+    if names is None or names == tip.names:
+        return q_d
+    if names == plant.names:
+        return tip.from_base(q_d)
+    raise ParameterError(f"the reference is in coordinates ({', '.join(names)}); the baselines take "
+                         f"({', '.join(tip.names)}) or ({', '.join(plant.names)})")
