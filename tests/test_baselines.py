@@ -13,9 +13,9 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from umsctl.controllers._paper_state import set_point
-from umsctl.controllers.lqr import LQRController, care_gain
-from umsctl.controllers.pd import PDController
-from umsctl.controllers.sliding_mode import SlidingModeController
+from umsctl.controllers.lqr import LQRController, care_gain, make_lqr
+from umsctl.controllers.pd import PDController, make_pd
+from umsctl.controllers.sliding_mode import SlidingModeController, make_smc
 from umsctl.exceptions import ParameterError
 from umsctl.plant.coordinates import tip_coordinates
 from umsctl.plant.linearization import linearize
@@ -368,3 +368,20 @@ def test_set_point_from_reference(plant, tip):
         set_point(plant, _Ramp())
     with pytest.raises(ParameterError, match=r"coordinates \(a, b, c, d\)"):
         set_point(plant, Regulation(target, names=("a", "b", "c", "d")))
+
+
+def test_registry_factories(plant, tip):
+    """make_pd/make_smc/make_lqr(plant, reference, **gains): set point and gains passed on."""
+    target = np.array([1.0, 0.5, 0.0, 0.0])
+    ref = Regulation(target, names=tip.names)
+    pd = make_pd(plant, ref, kp=[1, 1, 1, 1], kd=[2, 2, 2, 2], sign="as_printed")
+    assert isinstance(pd, PDController) and pd.sign == "as_printed"
+    np.testing.assert_array_equal(pd.kp, [1, 1, 1, 1])
+    np.testing.assert_array_equal(pd.state.qbar_d, target)
+    smc = make_smc(plant, ref, eta=100.0, mu=0.1)
+    assert isinstance(smc, SlidingModeController) and (smc.eta, smc.mu) == (100.0, 0.1)
+    lqr = make_lqr(plant, None, R=1.0)
+    assert isinstance(lqr, LQRController) and lqr.R[0, 0] == 1.0
+    np.testing.assert_array_equal(lqr.state.qbar_d, QBAR_D)
+    with pytest.raises(TypeError):
+        make_pd(plant, ref, kq=[1, 1, 1, 1])

@@ -25,11 +25,12 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg
 
-from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector
+from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector, set_point
 from umsctl.controllers.base import Controller
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
 from umsctl.plant.linearization import linearize
+from umsctl.trajectories.base import Reference
 
 #: diag(Q) of Eq. 49 on Eq. 44's state (q_r, q_r', theta_L, theta_L', d1, d1', d2, d2').
 PAPER_Q = (1.0, 0.1, 0.5, 0.05, 100.0, 2.0, 2000.0, 20.0)
@@ -140,3 +141,13 @@ class LQRController(Controller):
                  xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:math:`\\tau` (shape (1,), N m) at the plant state (q, v); no internal states."""
         return self.tau0 - self._kq @ (q - self._q_d) - self._kv @ v, self._xi_dot
+
+
+def make_lqr(plant: Plant, reference: Reference | None, **gains) -> LQRController:
+    """Registry factory ``lqr``: :class:`LQRController` regulating to ``reference``'s set point.
+
+    ``reference`` is a :class:`~umsctl.trajectories.Regulation` (see
+    :func:`~umsctl.controllers._paper_state.set_point`) or None for Eq. 45; ``gains`` are the
+    keyword arguments of :class:`LQRController` (Q, R); an unknown one is a TypeError.
+    """
+    return LQRController(plant, set_point(plant, reference), **gains)

@@ -26,10 +26,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from umsctl.controllers._paper_state import PaperErrorState, positive_vector
+from umsctl.controllers._paper_state import PaperErrorState, positive_vector, set_point
 from umsctl.controllers.base import Controller
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
+from umsctl.trajectories.base import Reference
 
 #: Eq. 41's gains, per coordinate (q_r, theta_L, delta1, delta2): N m/rad (N m/m for the modes).
 PAPER_KP = (0.2, 0.16, 0.08, 0.05)
@@ -100,3 +101,13 @@ class PDController(Controller):
                  xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:math:`\\tau` (shape (1,), N m) at the plant state (q, v); no internal states."""
         return np.array([-(self._kq @ (q - self._q_d) + self._kv @ v)]), self._xi_dot
+
+
+def make_pd(plant: Plant, reference: Reference | None, **gains) -> PDController:
+    """Registry factory ``pd``: :class:`PDController` regulating to ``reference``'s set point.
+
+    ``reference`` is a :class:`~umsctl.trajectories.Regulation` (see
+    :func:`~umsctl.controllers._paper_state.set_point`) or None for Eq. 45; ``gains`` are the
+    keyword arguments of :class:`PDController` (kp, kd, sign); an unknown one is a TypeError.
+    """
+    return PDController(plant, set_point(plant, reference), **gains)

@@ -37,10 +37,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector
+from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector, set_point
 from umsctl.controllers.base import Controller
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
+from umsctl.trajectories.base import Reference
 
 #: diag(C) of Section 5.2, on Eq. 44's state (q_r, q_r', theta_L, theta_L', d1, d1', d2, d2').
 PAPER_C = (10.0, 10.0, 1.5, 1.5, 2.0, 2.0, 2.0, 2.0)
@@ -110,3 +111,13 @@ class SlidingModeController(Controller):
         cF = cqv - z @ self.plant.nonlinear_effects(q, v)
         sat = min(1.0, max(-1.0, s / self.mu))
         return np.array([-(cF + self.eta * sat) / (z @ self._b)]), self._xi_dot
+
+
+def make_smc(plant: Plant, reference: Reference | None, **gains) -> SlidingModeController:
+    """Registry factory ``smc``: :class:`SlidingModeController` regulating to ``reference``'s set point.
+
+    ``reference`` is a :class:`~umsctl.trajectories.Regulation` (see
+    :func:`~umsctl.controllers._paper_state.set_point`) or None for Eq. 45; ``gains`` are the
+    keyword arguments of :class:`SlidingModeController` (c, eta, mu); an unknown one is a TypeError.
+    """
+    return SlidingModeController(plant, set_point(plant, reference), **gains)
