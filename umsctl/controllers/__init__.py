@@ -1,5 +1,8 @@
 """Feedback controllers: block backstepping (Eq. 5-20) and the PD, SMC and LQR baselines."""
 
 from umsctl.controllers.base import Controller
+from umsctl.controllers.lqr import LQRController
+from umsctl.controllers.pd import PDController
+from umsctl.controllers.sliding_mode import SlidingModeController
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "PDController", "SlidingModeController", "LQRController"]
