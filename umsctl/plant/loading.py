@@ -68,3 +68,31 @@ def load_plant(model: str, *, variant: str | None = None, n_modes: int | None = 
     path = resolve_model(model, variant)
     return PinocchioPlant(load_description(path, actuated=actuated, package_dirs=package_dirs),
                           n_modes=n_modes, plane=plane)
+
+
+def example_robot_data_urdf(robot: str, urdf: str) -> Path:
+    """Path of a URDF shipped by the ``example-robot-data`` package.
+
+    Parameters
+    ----------
+    robot : str
+        Robot folder without the suffix, e.g. ``"double_pendulum"`` (for
+        ``robots/double_pendulum_description``).
+    urdf : str
+        File name in its ``urdf/`` folder, e.g. ``"double_pendulum.urdf"``.
+
+    Raises
+    ------
+    ModelError
+        The package is not installed, or it has no such robot or file.
+    """
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        share = Path(distribution("example-robot-data").locate_file("cmeel.prefix/share"))
+    except PackageNotFoundError:
+        raise ModelError("example-robot-data is not installed (pip install example-robot-data)") from None
+    path = share / "example-robot-data" / "robots" / f"{robot}_description" / "urdf" / urdf
+    if not path.is_file():
+        raise ModelError(f"example-robot-data has no {robot}_description/urdf/{urdf} (looked for {path})")
+    return path
