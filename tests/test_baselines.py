@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 from umsctl.controllers._paper_state import set_point
 from umsctl.controllers.lqr import LQRController, care_gain, make_lqr
 from umsctl.controllers.pd import PDController, make_pd
+from umsctl.controllers.registry import make_controller
 from umsctl.controllers.sliding_mode import SlidingModeController, make_smc
 from umsctl.exceptions import ParameterError
 from umsctl.plant.coordinates import tip_coordinates
@@ -385,3 +386,14 @@ def test_registry_factories(plant, tip):
     np.testing.assert_array_equal(lqr.state.qbar_d, QBAR_D)
     with pytest.raises(TypeError):
         make_pd(plant, ref, kq=[1, 1, 1, 1])
+
+
+def test_registered_names(plant, tip):
+    """make_controller('pd' | 'smc' | 'lqr', plant, reference, **gains) builds the baselines."""
+    ref = Regulation(QBAR_D, names=tip.names)
+    for name, cls in (("pd", PDController), ("smc", SlidingModeController), ("lqr", LQRController)):
+        controller = make_controller(name, plant, ref)
+        assert type(controller) is cls and controller.name == name
+    assert make_controller("lqr", plant, ref, Q=list(Q_EQ49.diagonal() * 2)).Q[6, 6] == 4000.0
+    with pytest.raises(ParameterError, match="constant set point"):
+        make_controller("pd", plant, _Ramp())
