@@ -69,8 +69,11 @@ class Classification:
         the offending derivative.
     inertia_coordinates : tuple of str
         The coordinates M depends on.
+    actuated : tuple of str
+        The coordinates whose equation row of B is nonzero (``q_r`` for the SFLFJM in the
+        paper's coordinates: row 0 is the theta_J equation).
     inputs : tuple of str
-        The actuated coordinates.
+        The plant's inputs (the actuated joints, ``theta_J``).
     realisable : bool
         rank B_x == n_x (Eq. 2 can realise any :math:`\\ddot q_x = u`).
     notes : tuple of str
@@ -83,6 +86,7 @@ class Classification:
     assumptions: dict[str, bool]
     reasons: tuple[str, ...]
     inertia_coordinates: tuple[str, ...]
+    actuated: tuple[str, ...]
     inputs: tuple[str, ...]
     realisable: bool
     notes: tuple[str, ...] = field(default=())
@@ -96,7 +100,8 @@ class Classification:
         """JSON-ready dict: class, external, shape, assumptions, reasons (+ the other attributes)."""
         return {"class": self.class_name, "external": list(self.external), "shape": list(self.shape),
                 "assumptions": dict(self.assumptions), "reasons": list(self.reasons),
-                "inertia_coordinates": list(self.inertia_coordinates), "inputs": list(self.inputs),
+                "inertia_coordinates": list(self.inertia_coordinates), "actuated": list(self.actuated),
+                "inputs": list(self.inputs),
                 "realisable": self.realisable, "notes": list(self.notes)}
 
     def to_json(self) -> str:
@@ -188,4 +193,4 @@ def classify(plant: Plant, external: Sequence[str | int] | None = None, *, sampl
                      "Eq. 2 cannot realise u")
     return Classification(class_name, form.external, form.shape, {"1": a1, "2": a2, "3": a3}, tuple(reasons),
                           tuple(plant.names[i] for i in inertia), tuple(plant.names[i] for i in actuated),
-                          form.realisable, tuple(notes))
+                          tuple(plant.input_names), form.realisable, tuple(notes))
