@@ -149,3 +149,27 @@ def test_torque_saturation_is_applied(loop):
 def test_bad_settings_are_rejected(key, value):
     with pytest.raises(ParameterError, match=key if key != "integrator" else "integrator"):
         SimulationSettings(**{key: value})
+
+
+class CubicBlowUp(Controller):
+    """tau = q^3: q'' = q^3 - k q blows up in finite time from q0 = 2 (no norm bound reached)."""
+
+    name = "blow-up"
+
+    def __init__(self, plant):
+        self.plant = plant
+
+    def evaluate(self, t, q, v, xi):
+        return np.array([q[0] ** 3]), xi
+
+
+def test_finite_time_blow_up_is_reported_as_step_collapse():
+    plant = LinearPlant(np.eye(1), np.zeros((1, 1)), np.eye(1), np.eye(1))
+    settings = SimulationSettings(t_final=5.0, max_state_norm=1e300)
+    r = simulate(plant, CubicBlowUp(plant), np.array([2.0]), np.zeros(1), settings)
+    # q'' = q^3 - q from rest at 2 reaches infinity at t* = int_2^inf dq / sqrt(2 (V(q) - V(2)))
+    assert r.diverged and "collapsed" in r.reason
+    from scipy.integrate import quad
+    V = lambda q: q ** 4 / 4 - q ** 2 / 2  # noqa: E731
+    t_star = quad(lambda q: 1.0 / np.sqrt(2 * (V(q) - V(2.0))), 2.0, np.inf)[0]
+    assert r.t_diverged == pytest.approx(t_star, rel=1e-3)

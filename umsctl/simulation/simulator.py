@@ -58,6 +58,10 @@ class SimulationSettings:
         Symmetric actuator saturation in N m (None: none).
     max_state_norm : float
         Divergence bound on the Euclidean norm of (q, v).
+    min_step : float
+        An adaptive integrator whose step falls below this (s) and below 1e-6 times the
+        largest step it has taken has met a blow-up it cannot follow: the run stops as
+        diverged ("step collapsed"). Tiny first steps are not a collapse.
     """
 
     t_final: float = 5.0
@@ -70,9 +74,10 @@ class SimulationSettings:
     output_rate: float = 1000.0
     torque_limit: float | None = None
     max_state_norm: float = 1e4
+    min_step: float = 1e-9
 
     def __post_init__(self) -> None:
-        for key in ("t_final", "rtol", "atol", "dt", "max_step", "output_rate", "max_state_norm"):
+        for key in ("t_final", "rtol", "atol", "dt", "max_step", "output_rate", "max_state_norm", "min_step"):
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and value > 0 and not math.isnan(value)):
                 raise ParameterError(f"simulation setting {key} must be > 0, got {value!r}")
@@ -262,11 +267,16 @@ def _integrate(rhs, ta, tb, y, s: SimulationSettings, t_out, Y, j, diverging):
         return y, j, "", None
     solver = _ADAPTIVE[s.integrator](rhs, ta, y, tb, rtol=s.rtol, atol=s.atol,
                                      max_step=min(s.max_step, tb - ta))
+    largest = 0.0
     while solver.status == "running":
         msg = solver.step()
+        largest = max(largest, solver.step_size or 0.0)
         reason = "" if msg is None else f"integrator failed: {msg}"
         if not reason:
             reason = diverging(solver.y)
+        if (not reason and solver.status == "running" and solver.step_size < s.min_step
+                and solver.step_size < 1e-6 * largest):
+            reason = f"integrator step collapsed below {s.min_step:g} s"
         if reason:
             return solver.y, j, reason, solver.t
         if j < t_out.size and t_out[j] <= solver.t + 1e-12:

@@ -1,0 +1,103 @@
+"""Results on disk: one CSV time series per controller plus ``metrics.json`` and ``metrics.md``.
+
+Format (documented in ``docs/results.md``): ``<label>.csv`` starts with ``#`` comment lines
+(format version, scenario, controller, divergence) followed by one header row of column names
+with units in brackets, e.g. ``t [s],theta_J [rad],...,q_r [rad],e_q_r [rad],...,tau_theta_J [N m]``,
+and one row per output time. Every file is written to a temporary name in the same folder and
+renamed, so an interrupted run never leaves a half-written result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from umsctl.simulation.runner import RunOutcome
+
+FORMAT_VERSION = "umsctl-results-1"
+
+
+def atomic_write(path: Path, write) -> None:
+    """Call ``write(file)`` on a temporary file next to ``path``, then rename it to ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def columns(outcome: RunOutcome, plant_names: tuple[str, ...],
+            units: tuple[str, ...]) -> tuple[list[str], np.ndarray]:
+    """Column names (with units) and the (T, k) table of a run.
+
+    ``units`` are the plant coordinates' units (``rad`` or ``m``); the design coordinates have
+    the same units in the same places (q_r replaces an angle).
+    """
+    r = outcome.result
+
+    def named(prefix: str, names: tuple[str, ...], suffix: str = "", per_s: str = "") -> list[str]:
+        return [f"{prefix}{n}{suffix} [{u}{per_s}]" for n, u in zip(names, units)]
+    cols = ["t [s]"] + named("", plant_names) + named("", plant_names, "_dot", "/s")
+    data = [r.t[:, None], r.q, r.v]
+    if outcome.names != plant_names:
+        cols += named("", outcome.names) + named("", outcome.names, "_dot", "/s")
+        data += [outcome.q, outcome.v]
+    cols += named("e_", outcome.names)
+    cols += [f"p_e_{i} [SI momentum]" for i in range(1, len(outcome.names) + 1)]
+    data += [outcome.error, outcome.momentum_error]
+    if outcome.tip_deflection is not None:
+        cols.append("tip_deflection [m]")
+        data.append(outcome.tip_deflection[:, None])
+    cols += [f"tau_{i} [N m]" for i in range(1, r.tau.shape[1] + 1)]
+    cols += [f"xi_{i} [controller state]" for i in range(1, r.xi.shape[1] + 1)]
+    data += [r.tau, r.xi]
+    return cols, np.hstack(data)
+
+
+def write_results(out: Path, scenario_path: Path, outcomes: list[RunOutcome], plant_names: tuple[str, ...],
+                  units: tuple[str, ...], summary: dict) -> list[Path]:
+    """Write every run's CSV, ``metrics.json`` and ``metrics.md`` into ``out``; returns the paths."""
+    out = Path(out)
+    written = []
+    for o in outcomes:
+        cols, table = columns(o, plant_names, units)
+        r = o.result
+        header = [f"# {FORMAT_VERSION}", f"# scenario: {scenario_path}", f"# controller: {o.label} ({o.type})",
+                  f"# diverged: {str(r.diverged).lower()}" + (f" at t = {r.t_diverged:.6g} s ({r.reason})"
+                                                             if r.diverged else "")]
+
+        def write(f, header=header, cols=cols, table=table):
+            f.write("\n".join(header) + "\n" + ",".join(cols) + "\n")
+            np.savetxt(f, table, delimiter=",", fmt="%.10g")
+        path = out / f"{o.label}.csv"
+        atomic_write(path, write)
+        written.append(path)
+    atomic_write(out / "metrics.json", lambda f: json.dump(summary, f, indent=2))
+    atomic_write(out / "metrics.md", lambda f: f.write(metrics_table(summary["results"]) + "\n"))
+    return written + [out / "metrics.json", out / "metrics.md"]
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def metrics_table(results: list[dict]) -> str:
+    """Markdown table of the metrics of :meth:`RunOutcome.summary` records."""
+    lines = ["| controller | diverged | settling time [s] | overshoot [%] | IAE [rad s] | peak torque [N m] "
+             "| RMS torque [N m] | residual tip deflection [m] | wall time [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        div = f"yes, t = {r['t_diverged']:.4g} s" if r["diverged"] else "no"
+        lines.append(f"| {r['controller']} | {div} | {_fmt(r['settling_time'], '.3f')} | "
+                     f"{_fmt(100 * r['overshoot'], '.2f')} | {_fmt(r['iae'], '.4g')} | "
+                     f"{_fmt(r['peak_torque'], '.4g')} | {_fmt(r['rms_torque'], '.4g')} | "
+                     f"{_fmt(r['residual_tip_deflection'], '.3g')} | {r['wall_time']:.3f} |")
+    return "\n".join(lines)

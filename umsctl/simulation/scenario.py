@@ -1,0 +1,259 @@
+"""Scenario files: TOML (read with :mod:`tomllib`), validated strictly.
+
+A scenario names the plant, the initial state, the reference, the simulation settings and the
+controllers to run. Unknown keys, wrong types, non-positive durations, tolerances or rates and
+states of the wrong length are errors naming the key and the file. The format is documented in
+``docs/scenarios.md``; ``sims/paper_regulation.toml`` is the paper's Section 5 experiment.
+
+States are written in interleaved order ``(q1, q1_dot, q2, q2_dot, ...)`` in the scenario's
+coordinates (``coordinates = "tip"``: the paper's ``(q_r, theta_L, delta1, ...)``, Eq. 44;
+``"joint"``: the plant's own). Numbers may be written as strings with ``pi`` (``"pi/2"``).
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import operator
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from umsctl.exceptions import ScenarioError
+from umsctl.simulation.simulator import INTEGRATORS, SimulationSettings
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """The ``[plant]`` table."""
+
+    model: str
+    variant: str | None = None
+    n_modes: int | None = None
+    plane: str | None = None
+    actuated: tuple[str, ...] | None = None
+    coordinates: str = "tip"
+    output: str | None = None
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """The ``[reference]`` table: ``kind`` and its parameters (states as (2n,) arrays)."""
+
+    kind: str
+    state: np.ndarray | None = None
+    start: np.ndarray | None = None
+    goal: np.ndarray | None = None
+    t_start: float = 0.0
+    duration: float | None = None
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One ``[[controller]]`` entry: the registry ``type``, a ``label`` and its ``gains``."""
+
+    type: str
+    label: str
+    gains: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario file."""
+
+    path: Path
+    title: str
+    plant: PlantSpec
+    initial_state: np.ndarray
+    reference: ReferenceSpec
+    settings: SimulationSettings
+    controllers: tuple[ControllerSpec, ...]
+
+    def controller(self, label: str) -> ControllerSpec:
+        """The controller entry with this label (or type); ScenarioError if there is none."""
+        for c in self.controllers:
+            if label in (c.label, c.type):
+                return c
+        known = ", ".join(c.label for c in self.controllers)
+        raise ScenarioError(f"{self.path}: no controller {label!r} (controllers: {known})")
+
+
+_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
+
+
+def parse_number(text: str) -> float:
+    """A number or arithmetic on numbers and ``pi`` (``"pi/2"``, ``"-3*pi/4"``); ValueError else."""
+    def ev(node: ast.AST) -> float:
+        if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id == "pi":
+            return math.pi
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            return -ev(node.operand) if isinstance(node.op, ast.USub) else ev(node.operand)
+        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
+            return _OPS[type(node.op)](ev(node.left), ev(node.right))
+        raise ValueError(text)
+    try:
+        value = ev(ast.parse(str(text).strip(), mode="eval").body)
+    except (SyntaxError, ZeroDivisionError, RecursionError):
+        raise ValueError(text) from None
+    return value
+
+
+class _Table:
+    """Typed, strict access to one TOML table; every error names the file and the key."""
+
+    def __init__(self, path: Path, name: str, data: Any):
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{path}: [{name}] must be a table, got {type(data).__name__}")
+        self.path, self.name, self.data, self.used = path, name, data, set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.name}.{key}" if self.name else key
+
+    def err(self, key: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{self.path}: {self._key(key)} {msg}")
+
+    def get(self, key: str, kind: type | tuple, default: Any = ..., required: bool = False) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if required or default is ...:
+                raise self.err(key, "is required")
+            return default
+        value = self.data[key]
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if float in kinds and type(value) is int:
+            value = float(value)
+        if type(value) not in kinds:
+            names = " or ".join(k.__name__ for k in kinds)
+            raise self.err(key, f"must be {names}, got {value!r}")
+        return value
+
+    def positive(self, key: str, default: Any = ..., integer: bool = False) -> Any:
+        value = self.get(key, int if integer else float, default)
+        if key in self.data and not (math.isfinite(value) and value > 0):
+            raise self.err(key, f"must be > 0, got {value!r}")
+        return value
+
+    def vector(self, key: str, length: int, required: bool = True) -> np.ndarray | None:
+        if key not in self.data and not required:
+            self.used.add(key)
+            return None
+        raw = self.get(key, list, required=True)
+        try:
+            vec = np.array([float(v) if type(v) in (int, float) else parse_number(v)
+                            if isinstance(v, str) else _bad() for v in raw])
+        except (ValueError, TypeError):
+            raise self.err(key, f"must be a list of numbers (strings with pi allowed), got {raw!r}") from None
+        if vec.size != length:
+            raise self.err(key, f"must have {length} entries, got {vec.size}")
+        if not np.all(np.isfinite(vec)):
+            raise self.err(key, f"must be finite, got {raw!r}")
+        return vec
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise self.err(unknown[0], f"is not a known key (known: {', '.join(sorted(self.used))})")
+
+
+def _bad() -> float:
+    raise TypeError
+
+
+def load_scenario(path: str | Path, n_coordinates: int | None = None) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    n_coordinates : int, optional
+        Number of plant coordinates n, to check state lengths (2n); when None the plant is
+        built from the ``[plant]`` table to find it.
+
+    Raises
+    ------
+    ScenarioError
+        With one line naming the file and the key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    top = _Table(path, "", data)
+    title = top.get("title", str, path.stem)
+    top.get("description", str, "")
+
+    pt = _Table(path, "plant", top.get("plant", dict, required=True))
+    actuated = pt.get("actuated", list, None)
+    if actuated is not None and not all(isinstance(a, str) for a in actuated):
+        raise pt.err("actuated", f"must be a list of joint names, got {actuated!r}")
+    coordinates = pt.get("coordinates", str, "tip")
+    if coordinates not in ("tip", "joint"):
+        raise pt.err("coordinates", f"must be 'tip' or 'joint', got {coordinates!r}")
+    plant = PlantSpec(pt.get("model", str, required=True), pt.get("variant", str, None),
+                      pt.positive("n_modes", None, integer=True), pt.get("plane", str, None),
+                      None if actuated is None else tuple(actuated), coordinates,
+                      pt.get("output", str, None))
+    pt.finish()
+
+    if n_coordinates is None:
+        from umsctl.simulation.runner import build_plant  # the plant decides the state length
+        n_coordinates = build_plant(plant, path).n
+    nx = 2 * n_coordinates
+
+    it = _Table(path, "initial", top.get("initial", dict, {}))
+    x0 = it.vector("state", nx, required=False)
+    it.finish()
+
+    rt = _Table(path, "reference", top.get("reference", dict, required=True))
+    kind = rt.get("kind", str, required=True)
+    if kind == "regulation":
+        reference = ReferenceSpec(kind, state=rt.vector("state", nx))
+    elif kind == "quintic":
+        reference = ReferenceSpec(kind, start=rt.vector("start", nx), goal=rt.vector("goal", nx),
+                                  t_start=rt.get("t_start", float, 0.0),
+                                  duration=rt.positive("duration"))
+    else:
+        raise rt.err("kind", f"must be 'regulation' or 'quintic', got {kind!r}")
+    rt.finish()
+
+    st = _Table(path, "simulation", top.get("simulation", dict, required=True))
+    integrator = st.get("integrator", str, "lsoda")
+    if integrator not in INTEGRATORS:
+        raise st.err("integrator", f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    defaults = SimulationSettings()
+    settings = SimulationSettings(
+        t_final=st.positive("t_final"),
+        integrator=integrator,
+        rtol=st.positive("rtol", defaults.rtol), atol=st.positive("atol", defaults.atol),
+        dt=st.positive("dt", defaults.dt), max_step=st.positive("max_step", defaults.max_step),
+        control_rate=st.positive("control_rate", None), output_rate=st.positive("output_rate", defaults.output_rate),
+        torque_limit=st.positive("torque_limit", None),
+        max_state_norm=st.positive("max_state_norm", defaults.max_state_norm),
+        min_step=st.positive("min_step", defaults.min_step))
+    st.finish()
+
+    raw = top.get("controller", list, required=True)
+    if not raw:
+        raise top.err("controller", "must list at least one [[controller]]")
+    controllers = []
+    for i, entry in enumerate(raw):
+        ct = _Table(path, f"controller[{i}]", entry)
+        ctype = ct.get("type", str, required=True)
+        gains = ct.get("gains", dict, {})
+        controllers.append(ControllerSpec(ctype, ct.get("label", str, ctype), dict(gains)))
+        ct.finish()
+    labels = [c.label for c in controllers]
+    if len(set(labels)) != len(labels):
+        raise top.err("controller", f"labels must be unique, got {labels}")
+    top.finish()
+    return Scenario(path, title, plant, np.zeros(nx) if x0 is None else x0, reference, settings,
+                    tuple(controllers))
+
