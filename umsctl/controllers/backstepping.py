@@ -120,35 +120,51 @@ def _solve(A: np.ndarray, B: np.ndarray, what: str) -> np.ndarray:
 # Eq. 2 terms alpha (m, n_x), beta (m,) with tau = alpha u + beta.
 
 class _GenericTerms:
-    """Reference evaluation through the design plant's :class:`Plant` interface (any plant)."""
+    """Reference evaluation through the :class:`Plant` interface of the base plant (any plant).
 
-    def __init__(self, design: Plant, form: UMSForm, T_inv: np.ndarray | None):
-        self.design, self.form, self.T_inv = design, form, T_inv
-        self.perm = np.concatenate([form.ix, form.is_])
+    With :math:`q = T\\bar q` (T = I if the design plant is the base) and the permutation P
+    that puts the external variables first, the design quantities are
+    :math:`\\bar M = M T`, :math:`\\bar h = h`, :math:`\\dot{\\bar M} = \\dot M T`,
+    :math:`\\partial\\bar h/\\partial\\bar q = (\\partial h/\\partial q)T` (same for
+    :math:`\\dot q`), :math:`\\bar M_{vv} = M_{vv}T`, rows and columns taken in the order P;
+    the contraction :math:`P_w[i,k] = \\sum_j \\partial\\bar M_{s_i j}/\\partial\\bar q_k w_j`
+    is :math:`\\big(\\sum_a \\partial M_{s_i a}/\\partial q_b (Tw)_a\\big) T_{bk}`. No full
+    transformed tensor is formed.
+    """
+
+    def __init__(self, base: Plant, form: UMSForm, T: np.ndarray):
+        self.base, self.form = base, form
+        perm = np.concatenate([form.ix, form.is_])
+        self.rows = None if np.array_equal(perm, np.arange(base.n)) else perm
+        self.Tp = np.ascontiguousarray(T[:, perm])
+        self.Tp_inv = np.linalg.inv(self.Tp)
         self.nx = form.n_x
+        self.I = np.eye(form.n_x)
 
     def compute(self, q: np.ndarray, v: np.ndarray, ev: np.ndarray, ad: np.ndarray, jd: np.ndarray):
-        P, nx, plant = self.perm, self.nx, self.design
-        qb, vb = (q, v) if self.T_inv is None else (self.T_inv @ q, self.T_inv @ v)
-        M = plant.mass_matrix(qb)[np.ix_(P, P)]
-        h = plant.nonlinear_effects(qb, vb)[P]
-        dM = plant.mass_matrix_derivatives(qb)[np.ix_(P, P, P)]
-        dhq, dhv = plant.nonlinear_effects_derivatives(qb, vb)
-        dhq, dhv = dhq[np.ix_(P, P)], dhv[np.ix_(P, P)]
-        vp = vb[P]
-        Md = dM @ vp
-        Mvv = mass_matrix_second_rate(plant, qb, vb)[np.ix_(P, P)]
+        nx, plant, Tp, rows = self.nx, self.base, self.Tp, self.rows
+        M = plant.mass_matrix(q)
+        h = plant.nonlinear_effects(q, v)
+        dM = plant.mass_matrix_derivatives(q)
+        dhq, dhv = plant.nonlinear_effects_derivatives(q, v)
+        Mvv = mass_matrix_second_rate(plant, q, v)
+        Md = dM @ v
+        if rows is not None:
+            M, h, dM, dhq, dhv, Mvv, Md = M[rows], h[rows], dM[rows], dhq[rows], dhv[rows], Mvv[rows], Md[rows]
+        M, Md, Mvv = M @ Tp, Md @ Tp, Mvv @ Tp                 # design matrices, permuted rows and columns
+        dhq, dhv = dhq @ Tp, dhv @ Tp
+        vp = self.Tp_inv @ v
         Mss = M[nx:, nx:]
         sol = -_solve(Mss, np.column_stack([h[nx:], M[nx:, :nx]]), "m_ss")
         f, g = sol[:, 0], sol[:, 1:]
         A0 = np.concatenate([np.zeros(nx), f])
-        A1 = np.vstack([np.eye(nx), g])
+        A1 = np.vstack([self.I, g])
         Dg = -_solve(Mss, Md[nx:] @ A1, "m_ss")
         e2, e4 = ev[nx:], ev[:nx]
         u_d, a_sd, j_xd, j_sd = ad[:nx], ad[nx:], jd[:nx], jd[nx:]
         omega = e2 + f + g @ u_d - a_sd - Dg @ e4
         w = A1 @ e4
-        Pw = np.einsum("ijk,j->ik", dM[nx:], w)           # [i, k] = sum_j dM_sj/dq_k w_j
+        Pw = np.einsum("iab,a->ib", dM[nx:], Tp @ w) @ Tp    # [i, k] = sum_j dMbar_sj/dqbar_k w_j
         c_vec = (dhq[nx:] @ vp + dhv[nx:] @ A0 + Md[nx:] @ A0
                  - Mvv[nx:] @ w - Pw @ A0 - 2.0 * Md[nx:, nx:] @ (Dg @ e4))
         c_mat = dhv[nx:] @ A1 - Pw @ A1
@@ -463,7 +479,7 @@ class BlockBackstepping(Controller):
         q0, v0, _, _ = reference.derivatives(0.0)
         form.drift(q0, v0)                                      # ParameterError if m_ss is singular
 
-        generic = _GenericTerms(plant, form, T_inv)
+        generic = _GenericTerms(self.plant, form, T)
         self._terms = generic
         self.fused = False
         if fast and _FusedTerms.applies(self.plant, form, T) and _coupling_vanishes(plant, form):
