@@ -40,7 +40,7 @@ def test_negative_step_and_iae_rms_peak_residual():
     y = -1.0 + np.exp(-t)                  # from 0 to -1
     tau = np.column_stack([3.0 * np.cos(np.pi * t)])
     tip = 1e-3 * np.exp(-t) * np.sin(50 * t)
-    m = compute_metrics(t, y, -1.0, tau, tip, diverged=False)
+    m = compute_metrics(t, y, np.full_like(t, -1.0), tau, tip, diverged=False)
     assert m.settling_time == pytest.approx(np.log(50.0), abs=1e-4)
     assert m.overshoot == 0.0
     assert m.iae == pytest.approx(1.0 - np.exp(-5.0), rel=1e-8)           # int_0^5 e^-t dt
@@ -53,5 +53,13 @@ def test_negative_step_and_iae_rms_peak_residual():
 
 def test_diverged_run_has_no_settling_time():
     t = np.linspace(0, 1, 11)
-    m = compute_metrics(t, np.ones(11), 1.0, np.zeros((11, 1)), None, diverged=True)
+    m = compute_metrics(t, np.ones(11), np.ones(11), np.zeros((11, 1)), None, diverged=True)
     assert m.settling_time is None and m.residual_tip_deflection is None
+
+
+def test_iae_is_taken_against_the_moving_reference():
+    t = np.linspace(0.0, 1.0, 100001)
+    ref = t ** 2                     # a moving reference
+    y = ref + 0.1 * np.sin(np.pi * t)
+    m = compute_metrics(t, y, ref, np.zeros((t.size, 1)), None, diverged=False)
+    assert m.iae == pytest.approx(0.2 / np.pi, rel=1e-8)   # int_0^1 0.1 sin(pi t) dt

@@ -206,7 +206,7 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
         from umsctl.simulation.figures import write_figures
 
         out = Path(args.out)
-        written = write_results(out, scenario.path, outcomes, plant.names, plant.units, summary)
+        written = write_results(out, outcomes, plant.names, plant.units, summary)
         if args.command == "compare":
             written += write_figures(out, outcomes)
         summary["files"] = [str(p) for p in written]

@@ -6,7 +6,8 @@ and step :math:`\Delta = y_d - y(0)`:
 * settling time: the first time after which :math:`|y - y_d| \le 0.02|\Delta|` for the rest of
   the run (None if the run ends outside the band or diverged);
 * overshoot: :math:`\max(0, \max_t\,\mathrm{sign}(\Delta)(y - y_d)) / |\Delta|` (a fraction);
-* IAE: :math:`\int_0^T |y - y_d|\,dt` (trapezoid), in the output's unit times s;
+* IAE: :math:`\int_0^T |y - y_r(t)|\,dt` (trapezoid) with :math:`y_r(t)` the reference
+  (the target itself for regulation), in the output's unit times s;
 * peak torque :math:`\max|\tau|` and RMS torque :math:`\sqrt{\frac1T\int_0^T\tau^2 dt}`, N m;
 * residual tip deflection: :math:`\max|\xi(L, t)|` over the last 20 % of the run, in m.
 """
@@ -64,7 +65,7 @@ def _integral(t: np.ndarray, f: np.ndarray) -> float:
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t))) if t.size > 1 else 0.0
 
 
-def compute_metrics(t: np.ndarray, y: np.ndarray, target: float, tau: np.ndarray,
+def compute_metrics(t: np.ndarray, y: np.ndarray, y_ref: np.ndarray, tau: np.ndarray,
                     tip_deflection: np.ndarray | None, diverged: bool) -> Metrics:
     """All metrics of a run.
 
@@ -74,8 +75,8 @@ def compute_metrics(t: np.ndarray, y: np.ndarray, target: float, tau: np.ndarray
         Times in s.
     y : numpy.ndarray, shape (T,)
         Output (rad for q_r).
-    target : float
-        Desired output.
+    y_ref : numpy.ndarray, shape (T,)
+        Reference output; its last value is the target of settling time and overshoot.
     tau : numpy.ndarray, shape (T, m)
         Torques in N m.
     tip_deflection : numpy.ndarray, shape (T,), optional
@@ -90,5 +91,6 @@ def compute_metrics(t: np.ndarray, y: np.ndarray, target: float, tau: np.ndarray
     if tip_deflection is not None:
         last = t >= t[0] + 0.8 * duration
         residual = float(np.max(np.abs(tip_deflection[last])))
+    target = float(y_ref[-1])
     return Metrics(None if diverged else settling_time(t, y, target), overshoot(y, target),
-                   _integral(t, np.abs(y - target)), float(np.max(np.abs(tau))), rms, residual)
+                   _integral(t, np.abs(y - y_ref)), float(np.max(np.abs(tau))), rms, residual)

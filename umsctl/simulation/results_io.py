@@ -1,9 +1,9 @@
 """Results on disk: one CSV time series per controller plus ``metrics.json`` and ``metrics.md``.
 
-Format (documented in ``docs/results.md``): ``<label>.csv`` starts with ``#`` comment lines
-(format version, scenario, controller, divergence) followed by one header row of column names
-with units in brackets, e.g. ``t [s],theta_J [rad],...,q_r [rad],e_q_r [rad],...,tau_theta_J [N m]``,
-and one row per output time. Every file is written to a temporary name in the same folder and
+Format (documented in ``docs/results.md``): ``<label>.csv`` has one header row of column names
+with units in brackets, e.g. ``t [s],theta_J [rad],...,q_r [rad],e_q_r [rad],...,tau_1 [N m]``,
+and one row per output time; ``metrics.json`` carries the format version and, per run, the
+scenario, divergence and metrics. Every file is written to a temporary name in the same folder and
 renamed, so an interrupted run never leaves a half-written result.
 """
 
@@ -47,9 +47,12 @@ def columns(outcome: RunOutcome, plant_names: tuple[str, ...],
         return [f"{prefix}{n}{suffix} [{u}{per_s}]" for n, u in zip(names, units)]
     cols = ["t [s]"] + named("", plant_names) + named("", plant_names, "_dot", "/s")
     data = [r.t[:, None], r.q, r.v]
-    if outcome.names != plant_names:
-        cols += named("", outcome.names) + named("", outcome.names, "_dot", "/s")
-        data += [outcome.q, outcome.v]
+    extra = [i for i, n in enumerate(outcome.names) if n not in plant_names]  # q_r for the SFLFJM
+    if extra:
+        names = tuple(outcome.names[i] for i in extra)
+        sub = tuple(units[i] for i in extra)
+        cols += [f"{n} [{u}]" for n, u in zip(names, sub)] + [f"{n}_dot [{u}/s]" for n, u in zip(names, sub)]
+        data += [outcome.q[:, extra], outcome.v[:, extra]]
     cols += named("e_", outcome.names)
     cols += [f"p_e_{i} [SI momentum]" for i in range(1, len(outcome.names) + 1)]
     data += [outcome.error, outcome.momentum_error]
@@ -62,25 +65,21 @@ def columns(outcome: RunOutcome, plant_names: tuple[str, ...],
     return cols, np.hstack(data)
 
 
-def write_results(out: Path, scenario_path: Path, outcomes: list[RunOutcome], plant_names: tuple[str, ...],
+def write_results(out: Path, outcomes: list[RunOutcome], plant_names: tuple[str, ...],
                   units: tuple[str, ...], summary: dict) -> list[Path]:
     """Write every run's CSV, ``metrics.json`` and ``metrics.md`` into ``out``; returns the paths."""
     out = Path(out)
     written = []
     for o in outcomes:
         cols, table = columns(o, plant_names, units)
-        r = o.result
-        header = [f"# {FORMAT_VERSION}", f"# scenario: {scenario_path}", f"# controller: {o.label} ({o.type})",
-                  f"# diverged: {str(r.diverged).lower()}" + (f" at t = {r.t_diverged:.6g} s ({r.reason})"
-                                                             if r.diverged else "")]
 
-        def write(f, header=header, cols=cols, table=table):
-            f.write("\n".join(header) + "\n" + ",".join(cols) + "\n")
+        def write(f, cols=cols, table=table):
+            f.write(",".join(cols) + "\n")
             np.savetxt(f, table, delimiter=",", fmt="%.10g")
         path = out / f"{o.label}.csv"
         atomic_write(path, write)
         written.append(path)
-    atomic_write(out / "metrics.json", lambda f: json.dump(summary, f, indent=2))
+    atomic_write(out / "metrics.json", lambda f: json.dump({"format": FORMAT_VERSION, **summary}, f, indent=2))
     atomic_write(out / "metrics.md", lambda f: f.write(metrics_table(summary["results"]) + "\n"))
     return written + [out / "metrics.json", out / "metrics.md"]
 

@@ -170,6 +170,5 @@ def derive_outcome(spec: ControllerSpec, result: SimulationResult, plant: Pinocc
     if plant.layers:
         layer = plant.layers[0]
         tip = result.q[:, layer.sd] @ layer.integrals.tip
-    target = float(reference(result.t[-1] if result.t.size else 0.0)[0][output])
-    metrics = compute_metrics(result.t, q[:, output], target, result.tau, tip, result.diverged)
+    metrics = compute_metrics(result.t, q[:, output], qd[:, output], result.tau, tip, result.diverged)
     return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units), q, v, e, ed, pe, tip, metrics)

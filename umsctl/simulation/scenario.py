@@ -187,6 +187,10 @@ def load_scenario(path: str | Path, n_coordinates: int | None = None) -> Scenari
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
     top = _Table(path, "", data)
+    known = ("title", "description", "plant", "initial", "reference", "simulation", "controller")
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise top.err(unknown[0], f"is not a known key (known: {', '.join(known)})")
     title = top.get("title", str, path.stem)
     top.get("description", str, "")
 
