@@ -235,10 +235,14 @@ class _FusedTerms:
             self.M[sd, sd] = layer.Md
             AT = np.hstack([layer.W, layer.Kd, layer.s[:, None]])   # [d; dd] @ AT = [W., Kd., s.]
             gravity = bool(layer.gx or layer.gy)              # structural zero: a = a' = 0
-            self.layers.append((layer, N, AT, np.zeros((2, N)), gravity))
-        self.K_r = np.ascontiguousarray(base.K_spring[:nr, :nr])
-        self.offset_r = base.spring_offset[:nr].copy()
+            self.layers.append((layer, N, AT, np.zeros((2, N)), gravity, np.zeros(2)))
+        self.cache = [None] * len(self.layers)
+        self.model, self.data = base.model, base.data
+        self.K_r = np.ascontiguousarray(base.K_spring[:nr, :nr]) if base.has_springs else None
+        self.offset_r = base.spring_offset[:nr].copy() if np.any(base.spring_offset[:nr]) else None
         self.h = np.zeros(n)
+        self.MT = np.zeros((n, n))
+        self.acc = np.zeros(n)
         self.R = np.zeros((n, 2))                             # columns: D, (dh/dv) T_x (0 on links)
         self.X = np.zeros((nr, 2), order="F")                # columns: rigid acceleration, T_x rows
         self.X[:, 1] = Tp[:nr, 0]
@@ -259,16 +263,17 @@ class _FusedTerms:
 
     def raw(self, q: np.ndarray, v: np.ndarray):
         """(f (n_s,), Mss^-1 [D, (dh/dv) T_x]_s (n_s, 2), row x of M T (1, n), h_x (1,))."""
-        base, nr = self.base, self.nr
-        M, h, R = self.M, self.h, self.R
-        model, data = base.model, base.data
+        nr, M, h, R, K_r = self.nr, self.M, self.h, self.R, self.K_r
+        model, data = self.model, self.data
         qr, vr = q[:nr], v[:nr]
         M[:nr, :nr] = pin.crba(model, data, qr)                  # rigid block, overwritten
         h[:nr] = pin.nonLinearEffects(model, data, qr, vr)      # (Pinocchio's own arrays are
-        if base.has_springs:                                      # never modified in place)
-            h[:nr] += self.K_r @ qr - self.offset_r
-        cache = []
-        for layer, N, AT, Z, gravity in self.layers:
+        if K_r is not None:                                       # never modified in place)
+            h[:nr] += K_r @ qr
+            if self.offset_r is not None:
+                h[:nr] -= self.offset_r
+        cache = self.cache
+        for j, (layer, N, AT, Z, gravity, _) in enumerate(self.layers):
             it, sd = layer.it, layer.sd
             Z[0] = q[sd]
             Z[1] = v[sd]
@@ -287,29 +292,27 @@ class _FusedTerms:
                 h[it] -= dga * s_d
                 h[sd] -= ga * layer.s
                 grav = (ga, dga, s_d)
-            cache.append((w, Wd_dd, ddWdd, P, grav))
+            cache[j] = (w, Wd_dd, ddWdd, P, grav)
 
-        MT = M @ self.Tp
+        MT = np.dot(M, self.Tp, out=self.MT)
         rs = self.rows_s
         Mss = MT[rs, 1:]
         _, _, f, info = lapack.dgesv(Mss, h[rs])
         if info:
             raise ParameterError(f"m_ss is singular at q = {q.tolist()} (LAPACK dgesv info = {info})")
         f *= -1.0
-        acc = self.Tp_s @ f
+        acc = np.dot(self.Tp_s, f, out=self.acc)
         acc_r = self.acc_r
         acc_r[:] = acc[:nr]
         dq, dv, _ = pin.computeRNEADerivatives(model, data, qr, vr, acc_r)
-        R[:nr] = dv @ self.X
-        R[:nr, 0] += dq @ vr
-        if base.has_springs:
-            R[:nr, 0] += self.K_r @ vr
-        for (layer, N, _, _, _), (w, Wd_dd, ddWdd, P, grav) in zip(self.layers, cache):
+        np.dot(dv, self.X, out=R[:nr])
+        R[:nr, 0] += (dq if K_r is None else dq + K_r) @ vr
+        for (layer, N, _, _, _, c), (w, Wd_dd, ddWdd, P, grav) in zip(self.layers, cache):
             it, sd = layer.it, layer.sd
             al = float(acc[it])
-            Wd = P[0, :N]
-            R[it, 0] += 4.0 * al * Wd_dd + 2.0 * w * (ddWdd + float(Wd @ acc[sd]))
-            R[sd, 0] = P[1, N:2 * N] - (2.0 * w * al) * Wd - (w * w) * P[1, :N]
+            R[it, 0] += 4.0 * al * Wd_dd + 2.0 * w * (ddWdd + float(P[0, :N] @ acc[sd]))
+            c[0], c[1] = -2.0 * w * al, -w * w
+            R[sd, 0] = P[1, N:2 * N] + c @ P[:, :N]
             if grav:
                 ga, dga, s_d = grav
                 R[it, 0] += ga * w * s_d - dga * float(P[1, 2 * N])
@@ -522,7 +525,7 @@ class BlockBackstepping(Controller):
         qd, vd, ad, jd = self.reference.derivatives(t)
         f, sol, MTx, hx = self._terms.raw(q, v)
         r = self._G @ np.concatenate((q, v, qd, vd, ad, jd, xi, f, sol[:, 0]))
-        u = float(r[2]) / (1.0 + float(self._K0 @ sol[:, 1]))    # (1 - K b) u = rhs + K a, b = -sol[:, 1]
+        u = float(r[2]) / (1.0 + self._K0.dot(sol[:, 1]))      # (1 - K b) u = rhs + K a, b = -sol[:, 1]
         return self._Bp0 * (float(MTx[0, 0]) * u + float(MTx[0, 1:] @ f) + float(hx[0])), r[:1]
 
     def _agree(self, generic: _GenericTerms) -> bool:
