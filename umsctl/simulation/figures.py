@@ -9,8 +9,6 @@ diverge so that a blow-up does not flatten the others.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -19,6 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from umsctl.simulation.results_io import atomic_write  # noqa: E402
 from umsctl.simulation.runner import RunOutcome  # noqa: E402
 
 
@@ -44,7 +43,7 @@ def _figure(outcomes: list[RunOutcome], signal, ylabel: str, title: str, path: P
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    _save_atomic(path, fig)
+    atomic_write(path, lambda f: fig.savefig(f, format="png"), binary=True)
     plt.close(fig)
     return path
 
@@ -55,19 +54,6 @@ def _limits(ranges: list[tuple[float, float]]) -> tuple[float, float] | None:
     lo, hi = min(r[0] for r in ranges), max(r[1] for r in ranges)
     pad = 0.08 * (hi - lo) or max(abs(hi), 1e-12) * 0.1
     return lo - pad, hi + pad
-
-
-def _save_atomic(path: Path, fig) -> None:
-    """Save a figure as PNG through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def write_figures(out: Path, outcomes: list[RunOutcome]) -> list[Path]:
