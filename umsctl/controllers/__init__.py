@@ -1,8 +1,9 @@
 """Feedback controllers: block backstepping (Eq. 5-20) and the PD, SMC and LQR baselines."""
 
+from umsctl.controllers.backstepping import BlockBackstepping
 from umsctl.controllers.base import Controller
 from umsctl.controllers.lqr import LQRController
 from umsctl.controllers.pd import PDController
 from umsctl.controllers.sliding_mode import SlidingModeController
 
-__all__ = ["Controller", "PDController", "SlidingModeController", "LQRController"]
+__all__ = ["Controller", "BlockBackstepping", "PDController", "SlidingModeController", "LQRController"]

@@ -22,9 +22,11 @@ r"""The two named block-backstepping configurations for the SFLFJM (and other Cl
 
     **Deviation from the paper: c2 = 5 by default, not 0.9.** With c2 = 0.9 the slow
     z-dynamics mode (about -c2) gives a q_r settling time (2 %) of 4.3 s, and at t = 5 s the
-    q_r error is still 1.6e-2 rad. With c2 = 5 it settles in 0.81 s (faster than the
-    paper's LQR), the tip deflection is below 1e-5 m after 0.98 s and about 1e-14 m at 5 s,
-    with peak torque 2.9 N m. c1 = 300, lambda = 0.3 are the paper's. Every gain is a parameter.
+    q_r error is still 1.6e-2 rad. With c2 = 5 (paper plant, regulation from rest to Section
+    5's set point) it settles in 0.81 s, the tip deflection is below 1e-5 m after 0.98 s and
+    about 1e-15 m at 5 s, with peak torque 2.9 N m; the q_r error at 5 s, 3.2e-4 rad, is the
+    integral mode of Eq. 21 at about -lambda/c1 = -0.001 1/s. c1 = 300, lambda = 0.3 are the
+    paper's. Every gain is a parameter (docs/controllers-backstepping.md has the table).
 
 Gains (keyword arguments of :func:`make_backstepping` and :func:`make_backstepping_published`,
 the scenario file's ``gains`` table): ``c1``, ``c2``, ``lam`` (or ``lambda``), ``K`` (nested
