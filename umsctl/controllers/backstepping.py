@@ -62,6 +62,10 @@ Readings chosen where the paper is wrong or ambiguous
     R7. The controller refuses a plant/partition that is not Class II or IIb
     (:func:`umsctl.ums.classify`); Assumption 3 is not required (the derivation does not use
     it; the Pendubot violates it).
+    R8. Theorem 2 (e -> 0) silently needs stable internal dynamics on the manifold
+    :math:`\chi_1 = z_1 = z_2 = 0`; :func:`internal_dynamics` gives them (linearised) and
+    :func:`design_gain` chooses K for them. The published SFLFJM configuration has none: its
+    internal dynamics are unstable for every k in [-100, 100], even with two inputs.
 """
 
 from __future__ import annotations
@@ -652,7 +656,8 @@ class _InternalLinearisation:
         Fv = -np.linalg.solve(Mss, dhv[is_])
         if np.max(np.abs(f)) > 1e-6 * (1.0 + np.max(np.abs(Fq))):
             raise ParameterError(f"q = {q_eq.tolist()} is not a rest point of the shape dynamics: "
-                                 f"f = {f.tolist()} (Eq. 6 fails for regulation)")
+                                 f"f = {f.tolist()} (Eq. 6 fails for regulation); the internal dynamics "
+                                 "are linearised at rest: give K, or a design point at rest")
         self.Fqx, self.Fqs, self.Fvx, self.Fvs = Fq[:, ix], Fq[:, is_], Fv[:, ix], Fv[:, is_]
         self.nx, self.ns = form.n_x, form.n_s
 
