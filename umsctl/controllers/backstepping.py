@@ -566,10 +566,7 @@ class BlockBackstepping(Controller):
         ev = self.to_design @ v - vd
         g, omega, a, b, alpha, beta = self._terms.compute(q, v, ev, ad, jd)
         nx, K = self.nx, self.K
-        if self.fused:                                          # g = 0
-            z1 = e[:nx] - K @ (e[nx:] + ev[nx:])
-        else:
-            z1 = e[:nx] - K @ (e[nx:] + ev[nx:] - g @ ev[:nx])
+        z1 = e[:nx] - K @ (e[nx:] + ev[nx:] - g @ ev[:nx])
         z2 = ev[:nx] + self.c1 * z1 + self.lam * xi - K @ omega
         rhs = self._k1 * z1 + self._k2 * z2 + self._k3 * xi + ad[:nx] + K @ a
         lhs = self._I - K @ b
