@@ -7,6 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from umsctl.plant.base import Plant
+
 
 def _relative_error(actual: np.ndarray, expected: np.ndarray) -> float:
     """Norm-wise relative error ||actual - expected|| / ||expected|| (Frobenius / 2-norm)."""
@@ -57,3 +59,27 @@ def _central_difference(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
 def central_difference() -> Callable[..., np.ndarray]:
     """``central_difference(f, x, steps)``: the derivative along x_k is the last axis."""
     return _central_difference
+
+
+class _SingularShape(Plant):
+    """Two coordinates, the second massless (m_ss = 0); M constant, so it passes the class check."""
+
+    names, units, input_names, B = ("a", "b"), ("m", "m"), ("a",), np.array([[1.0], [0.0]])
+
+    def mass_matrix(self, q):
+        return np.diag([1.0, 0.0])
+
+    def nonlinear_effects(self, q, v):
+        return np.array([0.0, q[1]])
+
+    def mass_matrix_derivatives(self, q):
+        return np.zeros((2, 2, 2))
+
+    def nonlinear_effects_derivatives(self, q, v):
+        return np.array([[0.0, 0.0], [0.0, 1.0]]), np.zeros((2, 2))
+
+
+@pytest.fixture
+def singular_shape() -> Plant:
+    """A plant whose shape inertia m_ss is singular (for the clear-error tests)."""
+    return _SingularShape()

@@ -21,7 +21,6 @@ from umsctl.controllers.backstepping import BlockBackstepping, design_gain, inte
 from umsctl.controllers.registry import make_controller
 from umsctl.exceptions import ClassificationError, ModelError, ParameterError
 from umsctl.plant import load_plant, tip_coordinates
-from umsctl.plant.base import Plant
 from umsctl.plant.coordinates import TransformedPlant
 from umsctl.plant.loading import example_robot_data_urdf
 from umsctl.simulation.simulator import SimulationSettings, simulate
@@ -305,27 +304,9 @@ def test_reference_in_other_coordinates():
         make_controller("backstepping", sflfjm(), Regulation(Q_D, ["a", "b", "c", "d"]))
 
 
-class SingularShape(Plant):
-    """Two coordinates, the second massless (m_ss = 0); M constant, so it passes the class check."""
-
-    names, input_names, B = ("a", "b"), ("a",), np.array([[1.0], [0.0]])
-
-    def mass_matrix(self, q):
-        return np.diag([1.0, 0.0])
-
-    def nonlinear_effects(self, q, v):
-        return np.array([0.0, q[1]])
-
-    def mass_matrix_derivatives(self, q):
-        return np.zeros((2, 2, 2))
-
-    def nonlinear_effects_derivatives(self, q, v):
-        return np.array([[0.0, 0.0], [0.0, 1.0]]), np.zeros((2, 2))
-
-
-def test_singular_m_ss_is_refused():
+def test_singular_m_ss_is_refused(singular_shape):
     with pytest.raises(ParameterError, match=r"m_ss \(the inertia of the shape variables b\) is singular"):
-        BlockBackstepping(SingularShape(), Regulation([0.0, 0.0]))
+        BlockBackstepping(singular_shape, Regulation([0.0, 0.0]))
 
 
 def test_registry_errors():

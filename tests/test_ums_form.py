@@ -147,29 +147,9 @@ def test_eq6_residual_is_zero_at_rest_and_names_the_acceleration_it_misses():
     assert np.max(np.abs(f)) > 1.0
 
 
-class SingularShape(Plant):
-    """Two coordinates, the second massless: m_ss = 0."""
-
-    names = ("a", "b")
-    B = np.array([[1.0], [0.0]])
-    input_names = ("a",)
-
-    def mass_matrix(self, q):
-        return np.diag([1.0, 0.0])
-
-    def nonlinear_effects(self, q, v):
-        return np.array([0.0, q[1]])
-
-    def mass_matrix_derivatives(self, q):
-        return np.zeros((2, 2, 2))
-
-    def nonlinear_effects_derivatives(self, q, v):
-        return np.array([[0.0, 0.0], [0.0, 1.0]]), np.zeros((2, 2))
-
-
-def test_singular_m_ss_is_a_clear_error():
+def test_singular_m_ss_is_a_clear_error(singular_shape):
     with pytest.raises(ParameterError, match=r"m_ss .*\bb\b.* singular .*cond"):
-        UMSForm(SingularShape()).drift(np.zeros(2), np.zeros(2))
+        UMSForm(singular_shape).drift(np.zeros(2), np.zeros(2))
 
 
 @pytest.mark.parametrize("external, message", [

@@ -6,10 +6,8 @@ Subcommands: ``linearize``, ``modes``, ``classify``, ``simulate``, ``compare``, 
 from __future__ import annotations
 
 import argparse
-import ast
 import json
 import math
-import operator
 import sys
 from pathlib import Path
 
@@ -18,6 +16,7 @@ import numpy as np
 from umsctl.exceptions import ParameterError
 from umsctl.plant import Plant, PinocchioPlant, linearize, load_plant, tip_coordinates
 from umsctl.plant.vibration import natural_frequencies
+from umsctl.simulation.scenario import parse_number
 
 #: The paper's desired state x_d (Eq. 45) in Eq. 44's order.
 PAPER_XD = (math.pi / 2, 0.0, math.pi / 4, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -57,7 +56,10 @@ def parse_state(text: str | None, plant: Plant, default: np.ndarray) -> np.ndarr
     if text is None:
         x = np.asarray(default, dtype=float)
     else:
-        x = np.array([_number(tok, "--at") for tok in text.split(",")])
+        try:
+            x = np.array([parse_number(tok) for tok in text.split(",")])
+        except ValueError:
+            raise ParameterError(f"--at {text!r}: not a number list (numbers and pi, e.g. pi/2, separated by commas)") from None
     n = plant.n
     if x.size == n:
         x = np.column_stack([x, np.zeros(n)]).ravel()
@@ -65,27 +67,6 @@ def parse_state(text: str | None, plant: Plant, default: np.ndarray) -> np.ndarr
         order = ", ".join(f"{s}, {s}_dot" for s in plant.names)
         raise ParameterError(f"--at needs {n} or {2 * n} finite numbers ({order}), got {x.size}")
     return x.reshape(n, 2).T.copy()
-
-
-_OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv}
-
-
-def _number(text: str, what: str) -> float:
-    """A number or arithmetic on numbers and ``pi`` (``pi/2``, ``-3*pi/4``); nothing else."""
-    def ev(node: ast.AST) -> float:
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
-            return float(node.value)
-        if isinstance(node, ast.Name) and node.id == "pi":
-            return math.pi
-        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-            return -ev(node.operand) if isinstance(node.op, ast.USub) else ev(node.operand)
-        if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-            return _OPS[type(node.op)](ev(node.left), ev(node.right))
-        raise ValueError
-    try:
-        return ev(ast.parse(text.strip(), mode="eval").body)
-    except (ValueError, SyntaxError, ZeroDivisionError):
-        raise ParameterError(f"{what}: {text.strip()!r} is not a number (numbers and pi, e.g. pi/2)") from None
 
 
 def _default_state(plant: Plant) -> np.ndarray:

@@ -165,7 +165,7 @@ def simulate(plant: Plant, controller: Controller, q0: np.ndarray, v0: np.ndarra
     -------
     SimulationResult
     """
-    n, k = plant.n, controller.n_internal
+    n = plant.n
     plant.check_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
     y0 = np.concatenate([q0, v0, controller.initial_internal_state()]).astype(float)
     s = settings
