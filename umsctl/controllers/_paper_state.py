@@ -10,6 +10,11 @@ while the simulator integrates the plant in its own coordinates
 :math:`q = (\theta_J, \theta_L, \delta_1, \dots)` with :math:`q = T\bar q` (constant T). A
 linear gain row :math:`k` on :math:`\bar q` is the row :math:`T^{-T}k` on :math:`q`, so the
 controllers convert their gains once and never transform states inside ``evaluate``.
+
+A plant without the paper's coordinates (no flexible link: the cart-pole, the Pendubot) uses
+its own coordinates instead (T = I, :func:`error_coordinates`); the state keeps Eq. 44's
+interleaved order, and the gains and the set point must then be given (the paper's are for
+the SFLFJM).
 """
 
 from __future__ import annotations
@@ -18,9 +23,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from umsctl.exceptions import ParameterError
+from umsctl.exceptions import ModelError, ParameterError
 from umsctl.plant.base import Plant
-from umsctl.plant.coordinates import tip_coordinates
+from umsctl.plant.coordinates import TransformedPlant, tip_coordinates
 from umsctl.trajectories import Reference, Regulation
 
 
@@ -84,6 +89,15 @@ def positive_vector(name: str, value: Sequence[float] | np.ndarray | None, defau
     return x
 
 
+def error_coordinates(plant: Plant) -> TransformedPlant:
+    """The coordinates of the error state: the paper's (Eq. 31) when the plant has them, else
+    the plant's own as a :class:`~umsctl.plant.coordinates.TransformedPlant` with T = I."""
+    try:
+        return tip_coordinates(plant)
+    except ModelError:
+        return TransformedPlant(plant, np.eye(plant.n), plant.names)
+
+
 class PaperErrorState:
     r"""The paper's error state :math:`x_e` (Eq. 44-45) for a plant in its own coordinates.
 
@@ -91,15 +105,17 @@ class PaperErrorState:
     ----------
     plant : Plant
         The plant the simulator integrates, coordinates :math:`q = (\theta_J, \theta_L,
-        \delta_1, \dots)`; must admit :func:`~umsctl.plant.coordinates.tip_coordinates`.
+        \delta_1, \dots)`, or any plant without a flexible link (then :math:`\bar q = q`,
+        see :func:`error_coordinates`).
     q_desired : array_like, shape (n,), optional
         Desired :math:`\bar q_d = (q_r, \theta_L, \delta_1, \dots)` in rad (modal amplitudes in
-        m); default :math:`(\pi/2, \pi/4, 0, \dots)`, Eq. 45. Velocities are desired zero.
+        m); default :math:`(\pi/2, \pi/4, 0, \dots)`, Eq. 45, for the paper's coordinates
+        only (required otherwise). Velocities are desired zero.
 
     Attributes
     ----------
     tip : TransformedPlant
-        The plant in the paper's coordinates, :math:`q = T\bar q`.
+        The plant in the error state's coordinates, :math:`q = T\bar q`.
     n : int
         Number of coordinates (2 + N modes).
     coordinate_names : tuple of str
@@ -113,11 +129,14 @@ class PaperErrorState:
     """
 
     def __init__(self, plant: Plant, q_desired: Sequence[float] | np.ndarray | None = None):
-        self.tip = tip_coordinates(plant)
+        self.tip = error_coordinates(plant)
         self.n = self.tip.n
         self.coordinate_names = self.tip.names
         self.state_names = tuple(s for name in self.tip.names for s in (name, f"{name}_dot"))
         if q_desired is None:
+            if self.tip.names[0] != "q_r":
+                raise ParameterError(f"the paper's set point (Eq. 45) is for the SFLFJM; give the desired "
+                                     f"position ({', '.join(self.coordinate_names)})")
             qbar_d = np.zeros(self.n)
             qbar_d[:2] = (np.pi / 2, np.pi / 4)
         else:
@@ -190,7 +209,7 @@ def set_point(plant: Plant, reference: Reference | None) -> np.ndarray | None:
                              f"give a regulation reference, got {type(reference).__name__}")
     q_d = reference.derivatives(0.0)[0]
     names = None if reference.names is None else tuple(reference.names)
-    tip = tip_coordinates(plant)
+    tip = error_coordinates(plant)
     if names is None or names == tip.names:
         return q_d
     if names == plant.names:

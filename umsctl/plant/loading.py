@@ -11,9 +11,18 @@ from umsctl.plant.pinocchio_plant import PinocchioPlant
 #: Folder of the bundled models (the repository's ``models/``; install with ``pip install -e .``).
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
-#: Bundled model name -> (folder, default variant, variants).
+#: Bundled model name -> (folder, default variant, variants): ``models/<folder>/<variant>.urdf``.
 BUNDLED_MODELS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "sflfjm": ("sflfjm", "paper", ("paper", "table1")),
+    "cartpole": ("cartpole", "ip02", ("ip02",)),
+    "furuta": ("furuta", "qube_servo2", ("qube_servo2",)),
+}
+
+#: Bundled names for URDFs of the ``example-robot-data`` package, used as shipped (no
+#: variants): name -> (robot folder, URDF file, actuated joints). The URDF has no actuation
+#: data, so these joints are the default of :func:`load_plant`'s ``actuated``.
+EXAMPLE_ROBOT_DATA_MODELS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "pendubot": ("double_pendulum", "double_pendulum.urdf", ("joint1",)),
 }
 
 
@@ -23,8 +32,14 @@ def resolve_model(model: str, variant: str | None = None) -> Path:
     Raises
     ------
     ModelError
-        Unknown model, unknown variant, a variant given for a URDF path, or a missing file.
+        Unknown model, unknown variant, a variant given for a URDF path or an
+        example-robot-data model, or a missing file.
     """
+    if model in EXAMPLE_ROBOT_DATA_MODELS:
+        if variant is not None:
+            raise ModelError(f"model {model!r} has no variants (it is example-robot-data's URDF as shipped)")
+        robot, urdf, _ = EXAMPLE_ROBOT_DATA_MODELS[model]
+        return example_robot_data_urdf(robot, urdf)
     if model in BUNDLED_MODELS:
         folder, default, variants = BUNDLED_MODELS[model]
         variant = variant or default
@@ -36,7 +51,7 @@ def resolve_model(model: str, variant: str | None = None) -> Path:
         return path
     path = Path(model)
     if path.suffix.lower() != ".urdf" and not path.exists():
-        raise ModelError(f"unknown model {model!r}: give a bundled name ({', '.join(BUNDLED_MODELS)}) "
+        raise ModelError(f"unknown model {model!r}: give a bundled name ({', '.join([*BUNDLED_MODELS, *EXAMPLE_ROBOT_DATA_MODELS])}) "
                          "or a path to a .urdf file")
     if variant is not None:
         raise ModelError(f"--variant applies to bundled models only, not to the URDF {model}")
@@ -53,7 +68,8 @@ def load_plant(model: str, *, variant: str | None = None, n_modes: int | None = 
     Parameters
     ----------
     model : str
-        Bundled name (``"sflfjm"``) or path to a URDF.
+        Bundled name (``"sflfjm"``, ``"cartpole"``, ``"furuta"``, ``"pendubot"``; see
+        :data:`BUNDLED_MODELS` and :data:`EXAMPLE_ROBOT_DATA_MODELS`) or path to a URDF.
     variant : str, optional
         Variant of a bundled model (``"paper"`` or ``"table1"`` for the SFLFJM).
     n_modes : int, optional
@@ -61,11 +77,13 @@ def load_plant(model: str, *, variant: str | None = None, n_modes: int | None = 
     plane : str, optional
         ``"horizontal"`` or ``"vertical"`` where the URDF declares them.
     actuated : list of str, optional
-        Actuated joints, overriding the URDF.
+        Actuated joints, overriding the URDF (default for ``"pendubot"``: ``joint1``).
     package_dirs : list of str, optional
         Mesh folders.
     """
     path = resolve_model(model, variant)
+    if actuated is None and model in EXAMPLE_ROBOT_DATA_MODELS:
+        actuated = list(EXAMPLE_ROBOT_DATA_MODELS[model][2])
     return PinocchioPlant(load_description(path, actuated=actuated, package_dirs=package_dirs),
                           n_modes=n_modes, plane=plane)
 

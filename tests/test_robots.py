@@ -1,0 +1,318 @@
+"""Other Class-II robots (issue 6): each URDF-built plant against its own analytic model.
+
+The references below are closed-form Lagrangian models written from the robots' published
+parameters (typed in from the sources cited in the URDFs, not read from them) and from the
+kinematics of the URDF's joints, independently of Pinocchio and of umsctl's plant code:
+
+* Pendubot: example-robot-data's ``double_pendulum`` as shipped (its inertial data typed in),
+  joint1 actuated; a planar two-link arm turning about x, q = 0 upright.
+* Cart-pole: Quanser IP02 cart with the long pendulum (``models/cartpole/ip02.urdf``).
+* Furuta pendulum: Quanser QUBE-Servo 2 (``models/furuta/qube_servo2.urdf``).
+* SFLFJM in the vertical plane: :class:`~umsctl.plant.analytic_sflfjm.AnalyticSFLFJM`, the
+  paper's Appendix (its M and h are compared in tests/test_plant_analytic.py; the
+  linearisation is compared here).
+
+Linearisations of the references are complex-step derivatives of their forward dynamics
+(exact to rounding), compared with :func:`umsctl.plant.linearize` (Pinocchio's analytic RNEA
+derivatives). Errors are norm-wise relative, maximised over seeded random states.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from umsctl.controllers.lqr import LQRController
+from umsctl.plant import linearize, load_plant, resolve_model, tip_coordinates
+from umsctl.plant.analytic_sflfjm import PAPER, AnalyticSFLFJM
+from umsctl.plant.loading import example_robot_data_urdf
+from umsctl.ums import classify
+
+TOL = 1e-10
+G = 9.81
+STEP = 1e-30  # complex step
+
+
+class Pendubot:
+    """example-robot-data's double_pendulum (typed in from its URDF), joint1 actuated.
+
+    Both joints turn about x; in the (y, z) plane a rotation by q maps (y, z) to
+    (y cos q - z sin q, y sin q + z cos q). Link i has mass m_i, centre of mass (y_i, z_i) in
+    its frame and ixx_i about it; joint2 sits at p = (0, 0.1) in link1's frame. With
+    I_i = ixx_i + m_i (y_i^2 + z_i^2) (about its joint) and
+    beta(q2) = m2 (p_z (z2 cos q2 + y2 sin q2) + p_y (y2 cos q2 - z2 sin q2)):
+    M11 = I1 + m2 |p|^2 + I2 + 2 beta, M12 = I2 + beta, M22 = I2,
+    h1 = beta' (2 v1 v2 + v2^2) + G1, h2 = -beta' v1^2 + G2, with the gravity of
+    V = g (m1 z_c1 + m2 z_c2).
+    """
+
+    names = ("joint1", "joint2")
+    B = np.array([[1.0], [0.0]])
+    m1, y1, z1, ixx1 = 0.26703, 2.1727e-06, 0.036012, 0.00040827
+    m2, y2, z2, ixx2 = 0.33238, 1.9371e-10, 0.10088, 0.0011753
+    py, pz = 0.0, 0.1
+
+    def _beta(self, q2):
+        m2, y2, z2, py, pz = self.m2, self.y2, self.z2, self.py, self.pz
+        c, s = np.cos(q2), np.sin(q2)
+        return (m2 * (pz * (z2 * c + y2 * s) + py * (y2 * c - z2 * s)),
+                m2 * (pz * (-z2 * s + y2 * c) + py * (-y2 * s - z2 * c)))
+
+    def M(self, q):
+        I1 = self.ixx1 + self.m1 * (self.y1 ** 2 + self.z1 ** 2)
+        I2 = self.ixx2 + self.m2 * (self.y2 ** 2 + self.z2 ** 2)
+        beta, _ = self._beta(q[1])
+        m11 = I1 + self.m2 * (self.py ** 2 + self.pz ** 2) + I2 + 2 * beta
+        return np.array([[m11, I2 + beta], [I2 + beta, I2]])
+
+    def h(self, q, v):
+        _, db = self._beta(q[1])
+        c1, s1, c12, s12 = np.cos(q[0]), np.sin(q[0]), np.cos(q[0] + q[1]), np.sin(q[0] + q[1])
+        g2 = G * self.m2 * (self.y2 * c12 - self.z2 * s12)
+        g1 = G * self.m1 * (self.y1 * c1 - self.z1 * s1) + G * self.m2 * (self.py * c1 - self.pz * s1) + g2
+        return np.array([db * (2 * v[0] * v[1] + v[1] ** 2) + g1, -db * v[0] ** 2 + g2])
+
+
+class CartPole:
+    """Quanser IP02 cart and long pendulum (IP01/IP02 SIP user manual, Table 6; IP02 setup).
+
+    Cart mass J_eq = M_c2 + M_w + K_g^2 J_m / r_mp^2 (Quanser's equivalent mass), pendulum
+    mass m, pivot to centre l, inertia I about the centre; theta = 0 upright:
+    M = [[J_eq + m, m l cos th], [m l cos th, I + m l^2]],
+    h = (-m l sin th thd^2, -m g l sin th).
+    """
+
+    names = ("cart", "pendulum")
+    B = np.array([[1.0], [0.0]])
+    Jeq = 0.57 + 0.37 + 3.71 ** 2 * 3.90e-7 / 6.35e-3 ** 2
+    m, l, I = 0.230, 0.3302, 7.88e-3
+
+    def M(self, q):
+        c = np.cos(q[1])
+        return np.array([[self.Jeq + self.m, self.m * self.l * c],
+                         [self.m * self.l * c, self.I + self.m * self.l ** 2]])
+
+    def h(self, q, v):
+        s = np.sin(q[1])
+        return np.array([-self.m * self.l * s * v[1] ** 2, -self.m * G * self.l * s])
+
+
+class Furuta:
+    """Quanser QUBE-Servo 2 rotary pendulum (arm and pendulum as uniform rods).
+
+    Arm about the vertical axis: J0 = m_r L_r^2 / 12 + m_r (L_r / 2)^2 + J_m + J_h. Pendulum
+    (pivot at the arm's end, axis along the arm, alpha = 0 upright) with body inertia
+    diag(I_x, I_y, I_z) at l = L_p / 2; its body angular velocity is
+    (alpha_dot, th_dot sin a, th_dot cos a) and its centre moves at
+    (th_dot l s, th_dot L_r - l c alpha_dot, -l s alpha_dot), so
+    M11 = J0 + m (L_r^2 + l^2 s^2) + I_y s^2 + I_z c^2, M12 = -m L_r l c, M22 = I_x + m l^2,
+    h1 = D' th_dot a_dot + m L_r l s a_dot^2, h2 = -D'/2 th_dot^2 - m g l s,
+    D' = 2 (m l^2 + I_y - I_z) s c.
+    """
+
+    names = ("arm", "pendulum")
+    B = np.array([[1.0], [0.0]])
+    mr, Lr, Jm, Jh = 0.095, 0.085, 4.0e-6, 0.6e-6
+    m, Lp, Iz = 0.024, 0.129, 1.0e-8
+
+    @property
+    def J0(self):
+        return self.mr * self.Lr ** 2 / 12 + self.mr * (self.Lr / 2) ** 2 + self.Jm + self.Jh
+
+    def M(self, q):
+        l, Ixy = self.Lp / 2, self.m * self.Lp ** 2 / 12
+        c, s = np.cos(q[1]), np.sin(q[1])
+        m11 = self.J0 + self.m * (self.Lr ** 2 + l ** 2 * s ** 2) + Ixy * s ** 2 + self.Iz * c ** 2
+        m12 = -self.m * self.Lr * l * c
+        return np.array([[m11, m12], [m12, Ixy + self.m * l ** 2]])
+
+    def h(self, q, v):
+        l, Ixy = self.Lp / 2, self.m * self.Lp ** 2 / 12
+        c, s = np.cos(q[1]), np.sin(q[1])
+        dD = 2 * (self.m * l ** 2 + Ixy - self.Iz) * s * c
+        return np.array([dD * v[0] * v[1] + self.m * self.Lr * l * s * v[1] ** 2,
+                         -0.5 * dD * v[0] ** 2 - self.m * G * l * s])
+
+
+class VerticalSFLFJM:
+    """The paper variant's Appendix model in the vertical plane (AnalyticSFLFJM's closed forms)."""
+
+    def __init__(self):
+        self.ref = AnalyticSFLFJM(PAPER.in_plane("vertical"))
+        self.names, self.B = self.ref.names, self.ref.B
+
+    def M(self, q):
+        return self.ref._mass(q)
+
+    def h(self, q, v):
+        return self.ref._bias(q, v)
+
+
+@lru_cache(maxsize=None)
+def plant(name: str):
+    if name == "sflfjm_vertical":
+        return load_plant("sflfjm", variant="paper", plane="vertical")
+    return load_plant(name)
+
+
+REFERENCES = {"pendubot": Pendubot(), "cartpole": CartPole(), "furuta": Furuta()}
+ROBOTS = list(REFERENCES)
+
+
+def _rel(a, b) -> float:
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b)) / np.linalg.norm(b))
+
+
+def _states(name: str, n: int, count: int, seed: int = 0):
+    """Seeded random (q, v, tau): angles in [-pi, pi] rad, the cart in [-0.4, 0.4] m, modal
+    amplitudes in [-2e-3, 2e-3] m, rates in [-5, 5] (modal rates [-0.5, 0.5] m/s), tau in [-2, 2]."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(count):
+        q, v = rng.uniform(-np.pi, np.pi, n), rng.uniform(-5.0, 5.0, n)
+        if name == "cartpole":
+            q[0] = rng.uniform(-0.4, 0.4)
+        if name == "sflfjm_vertical":
+            q[2:], v[2:] = rng.uniform(-2e-3, 2e-3, n - 2), rng.uniform(-0.5, 0.5, n - 2)
+        out.append((q, v, rng.uniform(-2.0, 2.0, 1)))
+    return out
+
+
+def _analytic_linearisation(ref, q, v, tau):
+    """(A, B) of x = (q, v) by complex steps of the reference's forward dynamics."""
+    n = len(q)
+
+    def acc(qq, vv, tt):
+        return np.linalg.solve(ref.M(qq), ref.B @ tt - ref.h(qq, vv))
+
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    for k in range(n):
+        e = np.zeros(n, dtype=complex)
+        e[k] = 1j * STEP
+        A[n:, k] = acc(q + e, v.astype(complex), tau).imag / STEP
+        A[n:, n + k] = acc(q.astype(complex), v + e, tau).imag / STEP
+    Bl = np.zeros((2 * n, 1))
+    Bl[n:, 0] = acc(q.astype(complex), v.astype(complex), tau + 1j * STEP).imag / STEP
+    return A, Bl
+
+
+# -- the plants against their analytic models ------------------------------------------------
+@pytest.mark.parametrize("name", ROBOTS)
+def test_mass_matrix_bias_and_input_match_the_analytic_model(name):
+    p, ref = plant(name), REFERENCES[name]
+    assert p.names == ref.names
+    np.testing.assert_array_equal(p.B, ref.B)
+    err_M = err_h = err_cor = 0.0
+    for q, v, _ in _states(name, 2, 30):
+        err_M = max(err_M, _rel(p.mass_matrix(q), ref.M(q)))
+        err_h = max(err_h, _rel(p.nonlinear_effects(q, v), ref.h(q, v)))
+        cor = p.nonlinear_effects(q, v) - p.nonlinear_effects(q, 0 * v)     # velocity terms alone
+        err_cor = max(err_cor, _rel(cor, ref.h(q, v) - ref.h(q, 0 * v)))
+    assert max(err_M, err_h, err_cor) <= TOL, (err_M, err_h, err_cor)
+
+
+@pytest.mark.parametrize("name", ROBOTS + ["sflfjm_vertical"])
+def test_linearisation_matches_the_analytic_model(name):
+    p = plant(name)
+    ref = VerticalSFLFJM() if name == "sflfjm_vertical" else REFERENCES[name]
+    states = _states(name, p.n, 10, seed=1)
+    upright = np.zeros(p.n)
+    if name == "sflfjm_vertical":            # arm up: theta_J = theta_L = pi/2, no deflection
+        upright[:2] = np.pi / 2
+    states.append((upright, np.zeros(p.n), np.zeros(1)))
+    err_A = err_B = 0.0
+    for q, v, tau in states:
+        lin = linearize(p, q, v, tau)
+        A, Bl = _analytic_linearisation(ref, q, v, tau)
+        err_A, err_B = max(err_A, _rel(lin.A, A)), max(err_B, _rel(lin.B, Bl))
+    assert max(err_A, err_B) <= TOL, (err_A, err_B)
+
+
+@pytest.mark.parametrize(("name", "rate"), [
+    ("cartpole", lambda r: math.sqrt(r.m * G * r.l * (r.Jeq + r.m)
+                                     / ((r.Jeq + r.m) * (r.I + r.m * r.l ** 2) - (r.m * r.l) ** 2))),
+    ("furuta", lambda r: math.sqrt(r.m * G * r.Lp / 2 * (r.J0 + r.m * r.Lr ** 2 + r.Iz)
+                                   / ((r.J0 + r.m * r.Lr ** 2 + r.Iz) * (r.m * r.Lp ** 2 / 3)
+                                      - (r.m * r.Lr * r.Lp / 2) ** 2))),
+])
+def test_upright_is_an_unstable_equilibrium_with_the_textbook_rate(name, rate):
+    """h(0, 0) = 0 and the open-loop eigenvalues at the top are 0, 0, +-sqrt(m g l J / det M)."""
+    p = plant(name)
+    np.testing.assert_allclose(p.nonlinear_effects(np.zeros(2), np.zeros(2)), 0.0, atol=1e-15)
+    ev = np.sort(np.linalg.eigvals(linearize(p, np.zeros(2)).A).real)
+    expected = rate(REFERENCES[name])
+    np.testing.assert_allclose(ev, [-expected, 0.0, 0.0, expected], rtol=1e-12, atol=1e-6)
+
+
+# -- bundled names ------------------------------------------------------------------------------
+def test_pendubot_is_example_robot_data_as_shipped_with_joint1_actuated():
+    assert resolve_model("pendubot") == example_robot_data_urdf("double_pendulum", "double_pendulum.urdf")
+    p = plant("pendubot")
+    assert p.input_names == ("joint1",) and p.names == ("joint1", "joint2")
+    assert load_plant("pendubot", actuated=["joint2"]).input_names == ("joint2",)
+
+
+@pytest.mark.parametrize(("name", "urdf"), [("cartpole", "cartpole/ip02.urdf"),
+                                            ("furuta", "furuta/qube_servo2.urdf")])
+def test_bundled_rigid_robots_resolve_to_models(name, urdf):
+    assert resolve_model(name).as_posix().endswith("models/" + urdf)
+    assert plant(name).input_names == (plant(name).names[0],)
+
+
+# -- classification -----------------------------------------------------------------------------
+@pytest.mark.parametrize(("name", "a3", "shape"), [
+    ("pendubot", False, ("joint2",)),
+    ("cartpole", True, ("pendulum",)),
+    ("furuta", False, ("pendulum",)),
+])
+def test_rigid_robots_are_class_ii(name, a3, shape):
+    c = classify(plant(name))
+    assert (c.class_name, c.shape, c.inertia_coordinates) == ("II", shape, shape)
+    assert c.assumptions == {"1": True, "2": True, "3": a3} and c.realisable
+    assert (len(c.reasons) == 1 and "Assumption 3" in c.reasons[0]) if not a3 else c.reasons == ()
+
+
+def test_assumption_3_facts_hold_on_the_analytic_models():
+    """The cart's velocity is absent from h; the Furuta arm's and the Pendubot's joint1 rate are not."""
+    q, v, dv = np.array([0.1, 0.7]), np.array([0.4, -1.2]), np.array([1.0, 0.0])
+    for name, present in (("cartpole", False), ("furuta", True), ("pendubot", True)):
+        ref = REFERENCES[name]
+        assert (np.max(np.abs(ref.h(q, v + dv) - ref.h(q, v))) > 1e-6) == present
+
+
+def test_vertical_sflfjm_is_class_iib_in_the_papers_coordinates():
+    c = classify(tip_coordinates(plant("sflfjm_vertical")))
+    assert (c.class_name, c.external, c.shape) == ("IIb", ("q_r",), ("theta_L", "delta1", "delta2"))
+    assert all(c.assumptions.values())
+
+
+# -- the LQR baseline on a plant without the paper's coordinates --------------------------------
+@pytest.mark.parametrize("name", ROBOTS)
+def test_lqr_on_a_rigid_robot_is_the_care_solution_of_the_analytic_linearisation(name):
+    Q, R = np.array([10.0, 1.0, 100.0, 1.0]), 0.5
+    lqr = LQRController(plant(name), np.zeros(2), Q=Q, R=R)
+    A, Bl = _analytic_linearisation(REFERENCES[name], np.zeros(2), np.zeros(2), np.zeros(1))
+    order = [0, 2, 1, 3]                     # (q1, q1_dot, q2, q2_dot), Eq. 44's order
+    A, Bl = A[np.ix_(order, order)], Bl[order]
+    X = scipy.linalg.solve_continuous_are(A, Bl, np.diag(Q), np.array([[R]]))
+    assert _rel(lqr.K, Bl.T @ X / R) <= 1e-8
+    assert np.max(lqr.poles.real) < 0
+    # tau_0 holds q = 0: zero for cart-pole and Furuta, the Pendubot's 5.7e-6 N m (its centres of
+    # mass are 2e-6 m off the joint axes' vertical plane)
+    np.testing.assert_allclose(lqr.tau0, REFERENCES[name].h(np.zeros(2), np.zeros(2))[:1], rtol=1e-9, atol=1e-18)
+    tau, _ = lqr.evaluate(0.0, np.array([0.01, -0.02]), np.array([0.1, 0.2]), np.zeros(0))
+    np.testing.assert_allclose(tau, lqr.tau0 - lqr.K @ np.array([0.01, 0.1, -0.02, 0.2]), rtol=1e-12)
+
+
+def test_lqr_on_a_rigid_robot_needs_its_set_point():
+    from umsctl.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match=r"set point \(Eq. 45\) is for the SFLFJM"):
+        LQRController(plant("cartpole"), None, Q=[1, 1, 1, 1])
+    with pytest.raises(ParameterError, match=r"this plant needs 4"):
+        LQRController(plant("cartpole"), np.zeros(2))
