@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 from pathlib import Path
 
@@ -153,7 +154,9 @@ def _progress_bar(label: str, t_final: float, quiet: bool):
         return None, None
     from tqdm import tqdm
 
-    bar = tqdm(total=round(t_final, 6), desc=label, unit="s", unit_scale=False, leave=True,
+    # a terminal that reports no size (some pseudo-terminals) would make tqdm hide the bar
+    cols, rows = shutil.get_terminal_size()
+    bar = tqdm(total=round(t_final, 6), desc=label, unit="s", leave=True, ncols=min(cols, 100), nrows=rows,
                bar_format="{desc:>24}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s sim [{elapsed}]")
 
     def update(t: float) -> None:
@@ -178,6 +181,8 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
         bar, update = _progress_bar(spec.label, t_final, args.json)
         try:
             outcomes.append(run_controller(scenario, spec, plant, args.t_final, progress=update))
+            if update is not None and outcomes[-1].result.t.size:
+                update(float(outcomes[-1].result.t[-1]))   # where the run ended (earlier if diverged)
         finally:
             if bar is not None:
                 bar.close()
