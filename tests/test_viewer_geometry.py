@@ -222,3 +222,19 @@ def test_missing_mesh_gets_a_stand_in_and_a_warning(tmp_path, double_pendulum_ur
     assert box.parentJoint == plant.description.model.getJointId("joint2")
     assert np.max(2 * np.asarray(box.geometry.halfSide)) == pytest.approx(0.205, abs=0.01)
     assert isinstance(box.placement, pin.SE3)
+
+
+def test_default_scale_ignores_runs_left_out_of_scale_labels(plant, tmp_path):
+    from umsctl.viz import write_html
+
+    t = np.linspace(0.0, 1.0, 3)
+    calm = np.zeros((3, 4))
+    calm[:, 2] = 1e-4 * np.array([0.0, 1.0, 0.5])       # 0.2 mm tip deflection: phi_1(L) = 2
+    wild = calm.copy()
+    wild[:, 2] = 0.05                                    # a diverged run: 10 cm
+    info = write_html(tmp_path / "a.html", plant, [("calm", t, calm), ("wild", t, wild)],
+                      scale_labels={"calm"})
+    # 0.25 L / 2e-4 m = 375, rounded down to 1, 2 or 5 x 10^k: 200
+    assert info.deflection_scale == 200.0
+    both = write_html(tmp_path / "b.html", plant, [("calm", t, calm), ("wild", t, wild)])
+    assert both.deflection_scale == 1.0

@@ -199,15 +199,16 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
     from umsctl.viz.cli import playback_command
 
     runs = [(o.label, o.result.t, o.result.q) for o in outcomes]
+    converged = {o.label for o in outcomes if not o.result.diverged}
     if args.json:  # stdout carries only the JSON object, which includes the viewer's record
-        summary.update(playback_command(plant, runs, args))
+        summary.update(playback_command(plant, runs, args, converged))
         print(json.dumps(summary))
         return 0
     print(f"{scenario.title}  ({scenario.path})")
     print(metrics_table(summary["results"]))
     if args.out:
         print(f"wrote {len(summary['files'])} files to {args.out}")
-    playback_command(plant, runs, args)  # after the table: --view blocks until a browser has it
+    playback_command(plant, runs, args, converged)  # after the table: --view blocks until a browser has it
     return 0
 
 

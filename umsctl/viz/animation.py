@@ -188,7 +188,8 @@ def _fit_camera(points: np.ndarray, view: np.ndarray, right: np.ndarray, up: np.
 
 def animate(plant: Plant, runs: list[Run], *, viewer: Viewer | None = None,
             deflection_scale: float | None = None, fps: float = DEFAULT_FPS,
-            n_segments: int = DEFAULT_SEGMENTS, package_dirs: list[str] | None = None) -> Playback:
+            n_segments: int = DEFAULT_SEGMENTS, package_dirs: list[str] | None = None,
+            scale_labels: set[str] | None = None) -> Playback:
     """Draw runs as side-by-side arms and send their animation to a viewer.
 
     Parameters
@@ -212,6 +213,9 @@ def animate(plant: Plant, runs: list[Run], *, viewer: Viewer | None = None,
         Segments per flexible link (>= 20).
     package_dirs : list of str, optional
         Extra folders for ``package://`` meshes.
+    scale_labels : set of str, optional
+        The runs whose deflection sets the default scale (default: all; the CLI leaves out
+        diverged runs, whose blow-up would otherwise shrink the others' bending to nothing).
 
     Returns
     -------
@@ -237,7 +241,8 @@ def animate(plant: Plant, runs: list[Run], *, viewer: Viewer | None = None,
     if not arm.has_flexible_links:
         scale = 1.0
     elif deflection_scale is None:
-        all_q = np.vstack([q for _, _, q in checked])
+        all_q = np.vstack([q for label, _, q in checked if scale_labels is None or label in scale_labels]
+                          or [q for _, _, q in checked])
         scale = min(auto_deflection_scale(w, o.length)
                     for w, o in zip(arm.max_deflection(all_q), arm.overlays))
     else:
@@ -416,7 +421,8 @@ def _caption(info: SceneInfo) -> str:
 
 def write_html(path: str | os.PathLike, plant: Plant, runs: list[Run], *,
                deflection_scale: float | None = None, fps: float = DEFAULT_FPS,
-               n_segments: int = DEFAULT_SEGMENTS, package_dirs: list[str] | None = None) -> SceneInfo:
+               n_segments: int = DEFAULT_SEGMENTS, package_dirs: list[str] | None = None,
+               scale_labels: set[str] | None = None) -> SceneInfo:
     """Write the animation of runs as one self-contained HTML file that plays offline.
 
     The scene is built in a private loopback viewer (stopped before returning) and saved with
@@ -427,7 +433,7 @@ def write_html(path: str | os.PathLike, plant: Plant, runs: list[Run], *,
     ----------
     path : str or os.PathLike
         Output file (its folder must exist).
-    plant, runs, deflection_scale, fps, n_segments, package_dirs
+    plant, runs, deflection_scale, fps, n_segments, package_dirs, scale_labels
         As for :func:`animate`; a single one-sample run writes a still configuration.
 
     Returns
@@ -442,7 +448,7 @@ def write_html(path: str | os.PathLike, plant: Plant, runs: list[Run], *,
     path = Path(path)
     if not path.parent.is_dir():
         raise ViewerError(f"cannot write {path}: folder {path.parent} does not exist")
-    with animate(plant, runs, viewer=None, deflection_scale=deflection_scale, fps=fps,
+    with animate(plant, runs, viewer=None, deflection_scale=deflection_scale, fps=fps, scale_labels=scale_labels,
                  n_segments=n_segments, package_dirs=package_dirs) as playback:
         page = playback.viewer.static_html()
     info = playback.info

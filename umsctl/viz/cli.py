@@ -183,7 +183,8 @@ def view_command(plant: Plant, q: np.ndarray, args: argparse.Namespace, *,
     return 0
 
 
-def playback_command(plant: Plant, runs: list[Run], args: argparse.Namespace) -> dict:
+def playback_command(plant: Plant, runs: list[Run], args: argparse.Namespace,
+                     scale_labels: set[str] | None = None) -> dict:
     """``simulate/compare --view/--html``: play the runs; nothing without those options.
 
     Parameters
@@ -194,6 +195,8 @@ def playback_command(plant: Plant, runs: list[Run], args: argparse.Namespace) ->
         ``(label, t (T,) s, q (T, n))`` per controller.
     args : argparse.Namespace
         With the options of :func:`add_playback_arguments`.
+    scale_labels : set of str, optional
+        Runs that set the default deflection scale (the caller leaves out diverged ones).
 
     Returns
     -------
@@ -208,14 +211,14 @@ def playback_command(plant: Plant, runs: list[Run], args: argparse.Namespace) ->
     with _Warnings() as caught:
         if args.html:
             info = write_html(args.html, plant, runs, deflection_scale=args.deflection_scale,
-                              fps=args.fps, package_dirs=args.package_dir)
+                              fps=args.fps, package_dirs=args.package_dir, scale_labels=scale_labels)
             caught.flush()
             print(f"wrote {args.html}  ({info.describe()})", file=out)
             record.update(html=args.html, deflection_scale=info.deflection_scale)
         if args.view:
             with start_viewer(args.host, args.port) as viewer:
                 playback = animate(plant, runs, viewer=viewer, deflection_scale=args.deflection_scale,
-                                   fps=args.fps, package_dirs=args.package_dir)
+                                   fps=args.fps, package_dirs=args.package_dir, scale_labels=scale_labels)
                 caught.flush()
                 record.update(viewer_url=viewer.url, deflection_scale=playback.info.deflection_scale)
                 _serve(playback, args, out)
