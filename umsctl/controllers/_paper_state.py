@@ -37,17 +37,6 @@ def _fmt(value: object) -> str:
         return repr(value)
 
 
-def positive_scalar(name: str, value: float) -> float:
-    """``value`` as a float; ParameterError unless it is one finite number > 0."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}") from None
-    if not np.isfinite(x) or x <= 0.0:
-        raise ParameterError(f"{name} must be a positive finite number, got {value!r}")
-    return x
-
-
 def positive_vector(name: str, value: Sequence[float] | np.ndarray | None, default: Sequence[float],
                     labels: Sequence[str]) -> np.ndarray:
     """A gain vector with one positive finite entry per label.

@@ -81,6 +81,7 @@ from scipy.linalg import lapack
 from scipy.optimize import minimize
 
 from umsctl.controllers.base import Controller
+from umsctl.controllers.gains import positive_gain
 from umsctl.exceptions import ClassificationError, ParameterError
 from umsctl.plant.base import Plant
 from umsctl.plant.coordinates import TransformedPlant
@@ -92,16 +93,6 @@ from umsctl.ums.form import UMSForm
 
 #: Largest relative disagreement between the fused and the generic evaluation at construction.
 FUSED_TOLERANCE = 1e-9
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"gain {name} must be a number, got {value!r}") from None
-    if not np.isfinite(x) or x <= 0.0:
-        raise ParameterError(f"gain {name} must be finite and > 0, got {value!r}")
-    return x
 
 
 def paper_gain(n_x: int, n_s: int, k: float) -> np.ndarray:
@@ -456,7 +447,7 @@ class BlockBackstepping(Controller):
                                       f"({', '.join(form.external)}) but rank B_x = "
                                       f"{np.linalg.matrix_rank(form.B_x)}; Eq. 2 would give a least-squares "
                                       "torque (pass allow_unrealisable=True to accept that)")
-        self.c1, self.c2, self.lam = _positive("c1", c1), _positive("c2", c2), _positive("lam", lam)
+        self.c1, self.c2, self.lam = positive_gain("c1", c1), positive_gain("c2", c2), positive_gain("lam", lam)
         nx, ns = form.n_x, form.n_s
         if K is None:
             kk = float(k)

@@ -25,7 +25,8 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.linalg
 
-from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector, set_point
+from umsctl.controllers._paper_state import PaperErrorState, positive_vector, set_point
+from umsctl.controllers.gains import positive_gain
 from umsctl.controllers.base import Controller
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
@@ -119,7 +120,7 @@ class LQRController(Controller):
         self.plant = plant
         self.state = PaperErrorState(plant, q_desired)
         self.Q = np.diag(positive_vector("Q", Q, PAPER_Q, self.state.state_names))
-        self.R = np.array([[positive_scalar("R", R)]])
+        self.R = np.array([[positive_gain("R", R)]])
         tip, n = self.state.tip, self.state.n
         h0 = tip.nonlinear_effects(self.state.qbar_d, np.zeros(n))
         tau0, *_ = np.linalg.lstsq(tip.B, h0, rcond=None)

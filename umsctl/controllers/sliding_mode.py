@@ -37,7 +37,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from umsctl.controllers._paper_state import PaperErrorState, positive_scalar, positive_vector, set_point
+from umsctl.controllers._paper_state import PaperErrorState, positive_vector, set_point
+from umsctl.controllers.gains import positive_gain
 from umsctl.controllers.base import Controller
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
@@ -90,8 +91,8 @@ class SlidingModeController(Controller):
         self.plant = plant
         self.state = PaperErrorState(plant, q_desired)
         self.c = positive_vector("c", c, PAPER_C, self.state.state_names)
-        self.eta = positive_scalar("eta", eta)
-        self.mu = positive_scalar("mu", mu)
+        self.eta = positive_gain("eta", eta)
+        self.mu = positive_gain("mu", mu)
         self._cq = self.state.plant_rows(self.c[0::2])
         self._cv = self.state.plant_rows(self.c[1::2])
         self._q_d = self.state.q_d
