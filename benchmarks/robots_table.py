@@ -1,0 +1,185 @@
+"""The robot x controller table of docs/robots.md, measured by running the scenarios.
+
+For each scenario (default: ``sims/pendubot.toml``, ``sims/cartpole.toml``, ``sims/furuta.toml``,
+``sims/sflfjm_vertical.toml``) and each of its controllers, one run as the scenario says, then:
+
+* converged: the run did not diverge and the full state error at t_final is within 2 % of the
+  initial one, ``|x_e(T)| <= 0.02 |x_e(0)|`` (Euclidean norm of the design-coordinate
+  positions and rates in SI units);
+* state settling time: the first time after which ``|x_e(t)| <= 0.02 |x_e(0)|`` for the rest
+  of the run (None if never);
+* output settling time (2 %), peak input ``max |tau|``: from :mod:`umsctl.simulation.metrics`
+  on the scenario's ``output`` coordinate;
+* divergence time (the simulator's stop), the final ``|x_e(T)|``;
+* for every backstepping controller on a plant with one shape variable (``--internal``): the
+  coupling g0 = g(x_d), the singular gain 1/g0 (where I - K b of Eq. 20 vanishes at rest),
+  the internal-dynamics eigenvalues (:func:`~umsctl.controllers.backstepping.internal_dynamics`)
+  for the controller's K and for the default design's (:func:`design_gain`), the stabilising
+  K interval on a 0.01 grid over [-20, 20];
+* region of attraction along the scenario's initial offset (``--roa``): the initial error is
+  scaled by k = 1, 2, ... (``x_0(k) = x_d + k (x_0 - x_d)``, so k = 3 is a 0.3 rad tilt for a
+  0.1 rad scenario) and the largest k for which this and every smaller k converge is
+  reported; the scan stops at the first failure or at ``--roa-max``.
+
+Usage::
+
+    python benchmarks/robots_table.py [--roa] [--roa-max 15] [--internal] [--json] [SCENARIO ...]
+
+Prints a markdown table (or one JSON object with ``--json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from umsctl.controllers.backstepping import design_gain, internal_dynamics
+from umsctl.simulation.runner import RunOutcome, build_plant, design_plant, run_controller
+from umsctl.simulation.scenario import Scenario, load_scenario
+from umsctl.ums.form import UMSForm
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ("pendubot", "cartpole", "furuta", "sflfjm_vertical")
+BAND = 0.02
+
+
+def state_error_norm(outcome: RunOutcome) -> np.ndarray:
+    """|x_e(t)|, shape (T,): norm of (e, e_dot) in design coordinates (SI units)."""
+    return np.linalg.norm(np.hstack([outcome.error, outcome.error_rate]), axis=1)
+
+
+def judge(outcome: RunOutcome) -> dict:
+    """Converged flag, state settling time and final error of one run (definitions above)."""
+    norm = state_error_norm(outcome)
+    r = outcome.result
+    converged = bool(not r.diverged and norm.size and norm[-1] <= BAND * norm[0])
+    outside = np.flatnonzero(norm > BAND * norm[0])
+    if r.diverged or outside.size and outside[-1] == norm.size - 1:
+        settle = None
+    else:
+        settle = float(r.t[outside[-1] + 1]) if outside.size else float(r.t[0])
+    return {"converged": converged, "state_settling_time": settle,
+            "final_state_error": float(norm[-1]) if norm.size else None}
+
+
+def roa_scale(scenario: Scenario, label: str, plant, k_max: int) -> int:
+    """Largest k <= k_max with every initial error scale 1..k converging (0 if k = 1 fails)."""
+    x_d = scenario.reference.state
+    offset = scenario.initial_state - x_d
+    spec = scenario.controller(label)
+    for k in range(1, k_max + 1):
+        run = dataclasses.replace(scenario, initial_state=x_d + k * offset)
+        if not judge(run_controller(run, spec, plant))["converged"]:
+            return k - 1
+    return k_max
+
+
+def internal_facts(scenario: Scenario, plant) -> list[dict]:
+    """Internal-dynamics facts of each backstepping controller (one shape variable only)."""
+    design = design_plant(plant, scenario.plant.coordinates)
+    form = UMSForm(design)
+    if form.n_x != 1 or form.n_s != 1:
+        return []
+    q_d = scenario.reference.state[0::2]
+    g0 = float(form.drift(q_d, np.zeros(design.n))[1][0, 0])
+
+    def eig(K: float) -> list[float]:
+        return sorted(np.linalg.eigvals(internal_dynamics(form, q_d, np.array([[K]]))).real.tolist())
+
+    grid = np.round(np.arange(-20.0, 20.005, 0.01), 2)
+    stable = [K for K in grid if abs(K * g0 - 1.0) > 1e-9 and max(eig(K)) < 0.0]
+    designed = float(design_gain(form, q_d).K[0, 0])
+    rows = []
+    for spec in scenario.controllers:
+        if spec.type != "backstepping":
+            continue
+        K = float(np.ravel(spec.gains["K"])[0]) if "K" in spec.gains else designed
+        rows.append({"scenario": scenario.path.stem, "controller": spec.label, "g0": g0,
+                     "singular_K": 1.0 / g0, "K": K, "one_minus_K_g0": 1.0 - K * g0, "eigenvalues": eig(K),
+                     "stable_K_range": [min(stable), max(stable)] if stable else None})
+    return rows
+
+
+def measure(path: Path, roa: bool, roa_max: int) -> list[dict]:
+    """One record per controller of the scenario at ``path``."""
+    scenario = load_scenario(path)
+    plant = build_plant(scenario.plant, scenario.path)
+    unit = "N" if plant.units[plant.index(plant.input_names[0])] == "m" else "N m"
+    rows = []
+    for spec in scenario.controllers:
+        outcome = run_controller(scenario, spec, plant)
+        r, m = outcome.result, outcome.metrics
+        row = {"scenario": path.stem, "title": scenario.title, "controller": spec.label,
+               "diverged": r.diverged, "t_diverged": r.t_diverged, **judge(outcome),
+               "output": scenario.plant.output, "output_settling_time": m.settling_time,
+               "peak_input": m.peak_torque, "input_unit": unit, "t_final": float(r.t[-1]),
+               "initial_state_error": float(state_error_norm(outcome)[0])}
+        if roa:
+            row["roa_scale"] = roa_scale(scenario, spec.label, plant, roa_max)
+        rows.append(row)
+    return rows
+
+
+def _f(x, fmt: str) -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def markdown(rows: list[dict]) -> str:
+    """The table of docs/robots.md."""
+    roa = "roa_scale" in rows[0]
+    head = ("| robot (scenario) | controller | converged | state settling [s] | output settling [s] "
+            "| peak input | final abs(x_e) | diverged at [s] |" + (" ROA scale k |" if roa else ""))
+    lines = [head, "|" + "---|" * (9 if roa else 8)]
+    for r in rows:
+        lines.append(
+            f"| {r['scenario']} | {r['controller']} | {'yes' if r['converged'] else 'no'} | "
+            f"{_f(r['state_settling_time'], '.2f')} | {_f(r['output_settling_time'], '.2f')} "
+            f"({r['output']}) | {r['peak_input']:.3g} {r['input_unit']} | {r['final_state_error']:.2g} | "
+            f"{_f(r['t_diverged'], '.3g')} |" + (f" {r['roa_scale']} |" if roa else ""))
+    return "\n".join(lines)
+
+
+def internal_markdown(rows: list[dict]) -> str:
+    """The internal-dynamics table of docs/robots.md."""
+    lines = ["| robot | controller | g0 | singular K = 1/g0 | K | 1 - K g0 | internal eigenvalues [1/s] "
+             "| stabilising K on the grid |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        rng = r["stable_K_range"]
+        lines.append(f"| {r['scenario']} | {r['controller']} | {r['g0']:.4g} | {r['singular_K']:.5g} | "
+                     f"{r['K']:.5g} | {r['one_minus_K_g0']:.3g} | {', '.join(f'{e:.4g}' for e in r['eigenvalues'])} | "
+                     + ("none" if rng is None else f"[{rng[0]:.2f}, {rng[1]:.2f}]") + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("scenarios", nargs="*", help="scenario files (default: the four robots in sims/)")
+    parser.add_argument("--roa", action="store_true", help="scan the region of attraction (slower)")
+    parser.add_argument("--roa-max", type=int, default=15, help="largest initial-error scale k tried")
+    parser.add_argument("--internal", action="store_true",
+                        help="also the backstepping internal-dynamics facts (one shape variable)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    paths = [Path(p) for p in args.scenarios] or [ROOT / "sims" / f"{s}.toml" for s in SCENARIOS]
+    rows = [row for path in paths for row in measure(path, args.roa, args.roa_max)]
+    facts = []
+    if args.internal:
+        for path in paths:
+            scenario = load_scenario(path)
+            facts += internal_facts(scenario, build_plant(scenario.plant, scenario.path))
+    if args.json:
+        print(json.dumps({"rows": rows, "internal": facts}))
+    else:
+        print(markdown(rows))
+        if facts:
+            print()
+            print(internal_markdown(facts))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
