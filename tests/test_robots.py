@@ -316,3 +316,140 @@ def test_lqr_on_a_rigid_robot_needs_its_set_point():
         LQRController(plant("cartpole"), None, Q=[1, 1, 1, 1])
     with pytest.raises(ParameterError, match=r"this plant needs 4"):
         LQRController(plant("cartpole"), np.zeros(2))
+
+
+# -- extension elements on another robot's joints ---------------------------------------------
+def test_flexible_link_and_spring_apply_to_any_named_fixed_base_revolute_joint(tmp_path):
+    """The SFLFJM with its joints renamed, moved and turned by 0.3 rad about z is the same plant
+    at absolute angles shifted by 0.3 rad (vertical plane: gravity sees the turn)."""
+    text = resolve_model("sflfjm", "paper").read_text(encoding="utf-8")
+    pose = '<origin xyz="0 0 0"/><axis xyz="0 0 1"/>'
+    assert text.count(pose) == 2
+    text = (text.replace(pose, '<origin xyz="0.1 -0.2 0.05" rpy="0 0 0.3"/><axis xyz="0 0 1"/>')
+            .replace("theta_J", "motor").replace("theta_L", "shoulder").replace('"link"', '"beam"'))
+    path = tmp_path / "renamed.urdf"
+    path.write_text(text, encoding="utf-8")
+    moved, original = load_plant(str(path), plane="vertical"), plant("sflfjm_vertical")
+    assert moved.names == ("motor", "shoulder", "delta1", "delta2") and moved.input_names == ("motor",)
+    shift = np.array([0.3, 0.3, 0.0, 0.0])
+    for q, v, _ in _states("sflfjm_vertical", 4, 10, seed=3):
+        assert _rel(moved.mass_matrix(q), original.mass_matrix(q + shift)) <= TOL
+        assert _rel(moved.nonlinear_effects(q, v), original.nonlinear_effects(q + shift, v)) <= TOL
+
+
+def test_spring_to_the_ground_on_the_cart(tmp_path):
+    text = resolve_model("cartpole").read_text(encoding="utf-8")
+    path = tmp_path / "sprung.urdf"
+    path.write_text(text.replace('<umsctl:actuated joints="cart"/>', '<umsctl:actuated joints="cart"/>\n'
+                                 '  <umsctl:spring joint="cart" stiffness="40" rest="0.1"/>'), encoding="utf-8")
+    sprung, ref = load_plant(str(path)), CartPole()
+    for q, v, _ in _states("cartpole", 2, 10, seed=4):
+        assert _rel(sprung.nonlinear_effects(q, v), ref.h(q, v) + np.array([40.0 * (q[0] - 0.1), 0.0])) <= TOL
+
+
+# -- the command line with URDF paths, bundled names, scenarios and bad input -----------------
+def _cli(capsys, *argv: str) -> tuple[int, str, str]:
+    from umsctl.__main__ import main
+
+    status = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_every_command_takes_a_urdf_path(capsys, tmp_path):
+    import json
+
+    urdf = resolve_model("cartpole")
+    status, out, _ = _cli(capsys, "linearize", urdf, "--json")
+    A, _ = _analytic_linearisation(CartPole(), np.zeros(2), np.zeros(2), np.zeros(1))
+    assert status == 0 and _rel(np.array(json.loads(out)["A"]), A[np.ix_([0, 2, 1, 3], [0, 2, 1, 3])]) <= TOL
+    status, out, _ = _cli(capsys, "modes", urdf, "--json")
+    assert status == 0 and json.loads(out)["unstable_modes"] == 1 and json.loads(out)["rigid_modes"] == 1
+    status, out, _ = _cli(capsys, "classify", urdf, "--json")
+    assert status == 0 and json.loads(out)["class"] == "II"
+    status, out, _ = _cli(capsys, "view", example_robot_data_urdf("double_pendulum", "double_pendulum.urdf"),
+                          "--actuated", "joint1", "--html", tmp_path / "p.html", "--json")
+    assert status == 0 and (tmp_path / "p.html").stat().st_size > 100_000   # the STL meshes are in it
+    scenario = resolve_model("cartpole").parents[2] / "sims" / "cartpole.toml"
+    text = scenario.read_text(encoding="utf-8").replace('model = "cartpole"', f'model = "{urdf.as_posix()}"')
+    (tmp_path / "cartpole_path.toml").write_text(text, encoding="utf-8")
+    for command in ("simulate", "compare"):
+        status, out, _ = _cli(capsys, command, tmp_path / "cartpole_path.toml", "--t-final", "0.05",
+                              "--controller" if command == "simulate" else "--json",
+                              "LQR" if command == "simulate" else "--json")
+        assert status == 0
+
+
+SIMS = resolve_model("cartpole").parents[2] / "sims"
+
+
+@pytest.mark.parametrize("name", ["pendubot", "cartpole", "furuta", "sflfjm_vertical"])
+def test_robot_scenarios_run_end_to_end(name, capsys):
+    """A 0.1 s compare of each robot scenario: the default backstepping gains escape within
+    milliseconds on the rigid robots (docs/robots.md), the others run; LQR's first torque is
+    tau_0 - K x_e(0) of the scenario's own gains."""
+    import json
+
+    status, out, _ = _cli(capsys, "compare", SIMS / f"{name}.toml", "--t-final", "0.1", "--json")
+    assert status == 0
+    results = {r["controller"]: r for r in json.loads(out)["results"]}
+    assert not results["backstepping"]["diverged"] and not results["LQR"]["diverged"]
+    if name != "sflfjm_vertical":
+        assert results["backstepping-default"]["diverged"] and results["backstepping-default"]["t_diverged"] < 1e-3
+        from umsctl.simulation.scenario import load_scenario
+
+        scenario = load_scenario(SIMS / f"{name}.toml")
+        gains = scenario.controller("LQR").gains
+        lqr = LQRController(plant(name), np.zeros(2), Q=gains["Q"], R=gains["R"])
+        tau0 = lqr.tau0 - lqr.K @ scenario.initial_state
+        assert results["LQR"]["peak_torque"] >= abs(float(tau0[0])) > 0.0
+
+
+def _bad_urdf(tmp_path, name: str, body: str):
+    path = tmp_path / f"{name}.urdf"
+    inertial = '<inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>'
+    joint = ('<joint name="{0}" type="{1}"><parent link="{2}"/><child link="{3}"/><axis xyz="0 0 1"/>'
+             '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+    specs = [j.split() for j in body.split(";")]
+    links = "".join(f'<link name="{n}">{inertial}</link>' for n in sorted({s[3] for s in specs}))
+    joints = "".join(joint.format(*s) for s in specs)
+    path.write_text(f'<robot name="{name}"><link name="base"/>{links}{joints}</robot>', encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("case", "match"), [
+    ("unknown_actuated", "actuated joint 'nope' is not a moving joint of the URDF"),
+    ("floating_base", "joint 'free' of type 'floating' is not supported"),
+    ("closed_loop", "closed kinematic loop: link 'c' is the child of joints 'j3', 'j4'"),
+    ("all_actuated", "the partition leaves no shape variable (external = cart, pendulum)"),
+    ("none_actuated", "no actuated joint"),
+    ("empty_actuated", "no actuated joint"),
+])
+def test_bad_input_is_one_line_and_exit_status_2(case, match, capsys, tmp_path):
+    double = example_robot_data_urdf("double_pendulum", "double_pendulum.urdf")
+    argv = {
+        "unknown_actuated": ("classify", "cartpole", "--actuated", "nope"),
+        "floating_base": ("classify", _bad_urdf(tmp_path, "f", "free floating base a;j revolute a b"),
+                          "--actuated", "j"),
+        "closed_loop": ("classify", _bad_urdf(tmp_path, "l", "j1 revolute base a;j2 revolute base b;"
+                                                         "j3 revolute a c;j4 revolute b c"), "--actuated", "j1"),
+        "all_actuated": ("classify", "cartpole", "--actuated", "cart,pendulum"),
+        "none_actuated": ("classify", double),
+        "empty_actuated": ("linearize", "cartpole", "--actuated", ""),
+    }[case]
+    status, out, err = _cli(capsys, *argv)
+    assert status == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("umsctl: error: ") and match in err
+    if case in ("floating_base", "closed_loop", "none_actuated"):
+        assert str(argv[1]) in err                                   # names the file
+
+
+def test_all_joints_actuated_is_refused_by_backstepping_not_by_loading():
+    from umsctl.controllers.sflfjm_configs import make_backstepping
+    from umsctl.exceptions import ParameterError
+    from umsctl.trajectories import Regulation
+
+    full = load_plant("cartpole", actuated=["cart", "pendulum"])
+    assert full.B.shape == (2, 2)                                    # loads, and LQR may use it
+    with pytest.raises(ParameterError, match="leaves no shape variable"):
+        make_backstepping(full, Regulation(np.zeros(2), full.names), K=[-0.8])

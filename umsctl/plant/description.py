@@ -253,8 +253,9 @@ def load_description(path: str | os.PathLike, *, actuated: list[str] | tuple[str
     Raises
     ------
     ModelError
-        Missing file, malformed XML, a floating base or a joint type other than revolute or
-        prismatic, an extension element naming a missing link or joint, or an invalid value.
+        Missing file, malformed XML, a closed kinematic loop (a link with two parent joints), a
+        floating base or a joint type other than revolute or prismatic, an extension element
+        naming a missing link or joint, or an invalid value.
     """
     path = Path(path)
     if not path.is_file():
@@ -266,6 +267,15 @@ def load_description(path: str | os.PathLike, *, actuated: list[str] | tuple[str
         raise ModelError(f"{path}: malformed XML ({exc})") from None
     if root.tag != "robot":
         raise ModelError(f"{path}: root element is <{root.tag}>, expected <robot>")
+    parents: dict[str, list[str]] = {}
+    for jel in root.iter("joint"):
+        child = jel.find("child")
+        if child is not None:
+            parents.setdefault(child.get("link"), []).append(jel.get("name"))
+    for link, jnames in parents.items():
+        if len(jnames) > 1:
+            raise ModelError(f"{path}: closed kinematic loop: link {link!r} is the child of joints "
+                             f"{', '.join(map(repr, jnames))}; umsctl takes kinematic trees only")
 
     model = _build_pinocchio_model(path, text)
     joint_types = {j.get("name"): j.get("type") for j in root.iter("joint")}
