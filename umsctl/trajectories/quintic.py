@@ -26,6 +26,8 @@ references oscillating after the move; a slower move (larger T) leaves less.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -92,6 +94,7 @@ class QuinticWithShapeDynamics(Reference):
             raise ParameterError(f"the shape dynamics of Eq. 6 could not be integrated: {sol.message}")
         self._shape = sol.sol
         self.t_final = float(t_final)
+        self._last: tuple[float, tuple] = (math.nan, ())
 
     def external(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q_xd, v_xd, u_d, u_d_dot) at t, each (n_x,)."""
@@ -108,6 +111,13 @@ class QuinticWithShapeDynamics(Reference):
         return q, v, f.cascade(q, v, ux)
 
     def derivatives(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Integrators ask for the same t many times (stages, Jacobians): keep the last answer.
+        if t == self._last[0]:
+            return self._last[1]
+        self._last = (t, self._evaluate(t))
+        return self._last[1]
+
+    def _evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         f, plant = self.form, self.form.plant
         t_eval = min(max(t, 0.0), self.t_final)
         y = self._shape(t_eval)

@@ -41,13 +41,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Sequence
 
+import math
+
 import numpy as np
 
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
 from umsctl.ums.derivatives import mass_matrix_rate
 
-#: Condition number of m_ss above which the partition is refused.
+#: Condition number (1-norm) of m_ss above which the partition is refused.
 MAX_CONDITION = 1e12
 
 
@@ -153,6 +155,7 @@ class UMSForm:
             raise ParameterError(f"the partition leaves no shape variable (external = "
                                  f"{', '.join(plant.names[i] for i in ix)}): nothing is underactuated")
         self.ix, self.is_ = ix, is_
+        self._grids = (np.ix_(ix, ix), np.ix_(ix, is_), np.ix_(is_, ix), np.ix_(is_, is_))
         self.external = tuple(plant.names[i] for i in ix)
         self.shape = tuple(plant.names[i] for i in is_)
         self.n_x, self.n_s = ix.size, is_.size
@@ -166,17 +169,24 @@ class UMSForm:
         """The blocks of Eq. 1 at (q, v)."""
         M = self.plant.mass_matrix(q)
         h = self.plant.nonlinear_effects(q, v)
-        ix, is_ = self.ix, self.is_
-        return UMSBlocks(M[np.ix_(ix, ix)], M[np.ix_(ix, is_)], M[np.ix_(is_, ix)], M[np.ix_(is_, is_)],
-                         h[ix], h[is_])
+        xx, xs, sx, ss = self._grids
+        return UMSBlocks(M[xx], M[xs], M[sx], M[ss], h[self.ix], h[self.is_])
 
     def solve_ss(self, m_ss: np.ndarray, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """:math:`m_{ss}^{-1}\\,\\mathrm{rhs}`; ParameterError if m_ss is singular (cond > 1e12)."""
-        cond = np.linalg.cond(m_ss)
+        """:math:`m_{ss}^{-1}\\,\\mathrm{rhs}`; ParameterError if m_ss is singular (cond > 1e12).
+
+        The condition number is the 1-norm one, :math:`\\|m\\|_1\\|m^{-1}\\|_1` (within a factor
+        n_s of the 2-norm's), which costs two sums instead of an SVD in this hot path.
+        """
+        try:
+            inv = np.linalg.inv(m_ss)
+            cond = float(np.abs(m_ss).sum(axis=0).max() * np.abs(inv).sum(axis=0).max())
+        except np.linalg.LinAlgError:
+            inv, cond = None, math.inf
         if not np.isfinite(cond) or cond > MAX_CONDITION:
             raise ParameterError(f"m_ss (the inertia of the shape variables {', '.join(self.shape)}) is singular "
                                  f"at q = {np.round(q, 6).tolist()}: cond = {cond:.3g}")
-        return np.linalg.solve(m_ss, rhs)
+        return inv @ rhs
 
     def drift(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f, g) of Eq. 4: f (n_s,) in m/s^2 or rad/s^2, g (n_s, n_x)."""
