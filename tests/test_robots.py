@@ -453,3 +453,45 @@ def test_all_joints_actuated_is_refused_by_backstepping_not_by_loading():
     assert full.B.shape == (2, 2)                                    # loads, and LQR may use it
     with pytest.raises(ParameterError, match="leaves no shape variable"):
         make_backstepping(full, Regulation(np.zeros(2), full.names), K=[-0.8])
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_backstepping_closed_loop_at_the_top_is_eq21_plus_the_internal_dynamics(name):
+    """With the scenario's tuned gains (g != 0): the closed loop's Jacobian at the upright, by
+    central differences of (q_dot, forward dynamics under the controller, chi_dot), has
+    exactly the eigenvalues of Eq. 21 and of the linearised internal dynamics, all stable."""
+    from umsctl.controllers.backstepping import internal_dynamics
+    from umsctl.controllers.registry import make_controller
+    from umsctl.simulation.scenario import load_scenario
+    from umsctl.trajectories import Regulation
+    from umsctl.ums import UMSForm
+
+    p = plant(name)
+    gains = load_scenario(SIMS / f"{name}.toml").controller("backstepping").gains
+    c = make_controller("backstepping", p, Regulation(np.zeros(2), p.names), **dict(gains))
+
+    def field(x):
+        tau, chi_dot = c.evaluate(0.0, x[:2], x[2:4], x[4:])
+        return np.concatenate([x[2:4], p.forward_dynamics(x[:2], x[2:4], tau), chi_dot])
+
+    J = np.column_stack([(field(1e-7 * e) - field(-1e-7 * e)) / 2e-7 for e in np.eye(5)])
+    expected = np.concatenate([np.linalg.eigvals(c.z_dynamics()),
+                               np.linalg.eigvals(internal_dynamics(UMSForm(p), np.zeros(2), c.K))])
+    got = np.sort_complex(np.linalg.eigvals(J))
+    np.testing.assert_allclose(got, np.sort_complex(expected), rtol=1e-5)
+    assert np.max(got.real) < 0
+
+
+def test_vertical_sflfjm_swingup_tracks_its_reference():
+    """The first 0.3 s of the swing-up: q_r follows the closed-form quintic
+    -pi + 2 pi (10 s^3 - 15 s^4 + 6 s^5), s = t / 2 s, and the whole state error stays below 1e-7."""
+    from umsctl.simulation.runner import run_controller
+    from umsctl.simulation.scenario import load_scenario
+
+    scenario = load_scenario(SIMS / "sflfjm_vertical_swingup.toml")
+    outcome = run_controller(scenario, scenario.controller("backstepping"), t_final=0.3)
+    assert not outcome.result.diverged
+    s = outcome.result.t / 2.0
+    np.testing.assert_allclose(outcome.q[:, 0], -np.pi + 2 * np.pi * s ** 3 * (10 - 15 * s + 6 * s ** 2), atol=1e-7)
+    assert outcome.q[-1, 0] + np.pi == pytest.approx(0.16721, abs=1e-5)
+    assert np.max(np.abs(np.hstack([outcome.error, outcome.error_rate]))) < 1e-7
