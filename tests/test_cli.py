@@ -128,3 +128,14 @@ def test_simulate_json_and_files(capsys, tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["results"][0]["iae"] == pytest.approx(r["iae"])
     assert not list(tmp_path.glob(".*"))   # no temporary files left behind
     assert math.isclose(abs(table["e_q_r_rad"][0]), math.pi / 2)
+
+
+def test_force_input_is_labelled_in_newtons(capsys, tmp_path):
+    """The cart-pole's input is a force on a prismatic joint: N, not N m, in every output."""
+    assert main(["linearize", "cartpole"]) == 0
+    assert "cart in N)" in capsys.readouterr().out
+    assert main(["simulate", "sims/cartpole.toml", "--controller", "LQR", "--t-final", "0.1",
+                 "--out", str(tmp_path)]) == 0
+    assert "peak torque [N] " in capsys.readouterr().out
+    header = (tmp_path / "LQR.csv").read_text().splitlines()[0].split(",")
+    assert "tau_1 [N]" in header and "cart [m]" in header and "pendulum [rad]" in header

@@ -16,6 +16,7 @@ import numpy as np
 
 from umsctl.exceptions import ParameterError
 from umsctl.plant import Plant, PinocchioPlant, linearize, load_plant, tip_coordinates
+from umsctl.plant.loading import BUNDLED_MODELS, EXAMPLE_ROBOT_DATA_MODELS
 from umsctl.plant.vibration import natural_frequencies
 from umsctl.simulation.scenario import parse_number
 
@@ -24,7 +25,8 @@ PAPER_XD = (math.pi / 2, 0.0, math.pi / 4, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def _add_model_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("model", help="bundled model name (sflfjm) or path to a URDF file")
+    names = ", ".join([*BUNDLED_MODELS, *EXAMPLE_ROBOT_DATA_MODELS])
+    p.add_argument("model", help=f"bundled model name ({names}) or path to a URDF file")
     p.add_argument("--variant", help="variant of a bundled model (sflfjm: paper [default], table1)")
     p.add_argument("--n-modes", type=int, help="assumed modes per flexible link (default: the URDF's)")
     p.add_argument("--plane", help="plane of motion where the model declares it (horizontal, vertical)")
@@ -92,7 +94,7 @@ def run_linearize(args: argparse.Namespace) -> int:
         return 0
     names = list(lin.state)
     print(f"Linearisation x_dot = A x + B tau of {args.model} about x0 = {np.round(lin.x0, 6).tolist()}")
-    print("(SI units: rad, m, s; tau in N m)\nA =")
+    print(f"(SI units: rad, m, s; inputs {', '.join(f'{n} in {u}' for n, u in zip(plant.input_names, plant.input_units))})\nA =")
     print(_matrix_text(names, names, lin.A))
     print("B =")
     print(_matrix_text(names, list(plant.input_names), lin.B))
@@ -192,7 +194,7 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
         from umsctl.simulation.figures import write_figures
 
         out = Path(args.out)
-        written = write_results(out, outcomes, plant.names, plant.units, summary)
+        written = write_results(out, outcomes, plant.names, plant.units, plant.input_units, summary)
         if args.command == "compare":
             written += write_figures(out, outcomes)
         summary["files"] = [str(p) for p in written]
@@ -205,7 +207,7 @@ def _run_scenario(args: argparse.Namespace, labels: list[str] | None) -> int:
         print(json.dumps(summary))
         return 0
     print(f"{scenario.title}  ({scenario.path})")
-    print(metrics_table(summary["results"]))
+    print(metrics_table(summary["results"], plant.input_units[0], outcomes[0].output_unit))
     if args.out:
         print(f"wrote {len(summary['files'])} files to {args.out}")
     playback_command(plant, runs, args, converged)  # after the table: --view blocks until a browser has it

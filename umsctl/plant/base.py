@@ -50,6 +50,12 @@ class Plant(ABC):
         """Number of inputs."""
         return self.B.shape[1]
 
+    @property
+    def input_units(self) -> tuple[str, ...]:
+        """Unit of each input: ``"N m"`` on a rotation, ``"N"`` on a translation."""
+        rows = [int(np.flatnonzero(self.B[:, j])[0]) for j in range(self.m)]
+        return tuple("N" if self.units[i] == "m" else "N m" for i in rows)
+
     def index(self, name: str) -> int:
         """Index of the coordinate called ``name``; ParameterError if there is none."""
         try:

@@ -74,7 +74,8 @@ def write_figures(out: Path, outcomes: list[RunOutcome]) -> list[Path]:
         paths.append(_figure(outcomes, lambda o, i=i: o.momentum_error[:, i], f"p_e{i + 1} [SI]",
                              f"Momentum error p_e{i + 1} = (Mbar e_dot)_{i + 1} (paper Fig. {base + i})",
                              out / f"fig{base + i:02d}_momentum_error_{i + 1}.png"))
-    paths.append(_figure(outcomes, lambda o: o.result.tau[:, 0], "torque tau [N m]",
+    unit = outcomes[0].input_units[0]
+    paths.append(_figure(outcomes, lambda o: o.result.tau[:, 0], f"{'force' if unit == 'N' else 'torque'} tau [{unit}]",
                          f"Control torque (paper Fig. {base + len(names)})",
                          out / f"fig{base + len(names):02d}_torque.png"))
     return paths

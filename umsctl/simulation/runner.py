@@ -72,6 +72,10 @@ class RunOutcome:
         Raw run in the plant's coordinates.
     names, units : tuple of str
         Design coordinate names and units (n).
+    input_units : tuple of str
+        Unit of each input (``N m`` or ``N``).
+    output : int
+        Index of the output coordinate (settling time, overshoot, IAE).
     q, v : numpy.ndarray, shape (T, n)
         Design coordinates and velocities.
     error : numpy.ndarray, shape (T, n)
@@ -90,6 +94,8 @@ class RunOutcome:
     result: SimulationResult
     names: tuple[str, ...]
     units: tuple[str, ...]
+    input_units: tuple[str, ...]
+    output: int
     q: np.ndarray
     v: np.ndarray
     error: np.ndarray
@@ -97,6 +103,11 @@ class RunOutcome:
     momentum_error: np.ndarray
     tip_deflection: np.ndarray | None
     metrics: Metrics
+
+    @property
+    def output_unit(self) -> str:
+        """Unit of the output coordinate (rad or m)."""
+        return self.units[self.output]
 
     def summary(self) -> dict:
         """The JSON record of ``umsctl simulate/compare``."""
@@ -171,4 +182,4 @@ def derive_outcome(spec: ControllerSpec, result: SimulationResult, plant: Pinocc
         layer = plant.layers[0]
         tip = result.q[:, layer.sd] @ layer.integrals.tip
     metrics = compute_metrics(result.t, q[:, output], qd[:, output], result.tau, tip, result.diverged)
-    return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units), q, v, e, ed, pe, tip, metrics)
+    return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units), design.input_units, output, q, v, e, ed, pe, tip, metrics)
