@@ -8,7 +8,7 @@ controllers from the registry.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +18,8 @@ from umsctl.exceptions import ScenarioError, UmsctlError
 from umsctl.plant import PinocchioPlant, Plant, load_plant, tip_coordinates
 from umsctl.plant.coordinates import TransformedPlant
 from umsctl.simulation.metrics import Metrics, compute_metrics
-from umsctl.simulation.scenario import ControllerSpec, PlantSpec, Scenario
-from umsctl.simulation.simulator import SimulationResult, SimulationSettings, simulate
-from umsctl.simulation.scenario import ReferenceSpec
+from umsctl.simulation.scenario import ControllerSpec, PlantSpec, ReferenceSpec, Scenario
+from umsctl.simulation.simulator import SimulationResult, simulate
 from umsctl.trajectories import Reference, Regulation
 from umsctl.trajectories.quintic import QuinticWithShapeDynamics
 from umsctl.ums.form import UMSForm
@@ -35,7 +34,7 @@ def build_plant(spec: PlantSpec, path: Path | None = None) -> PinocchioPlant:
         raise ScenarioError(f"{path}: [plant] {exc}") from None
 
 
-def reference_from_spec(spec: ReferenceSpec, design: Plant, t_final: float) -> Reference:
+def reference_from_spec(spec: ReferenceSpec, design: Plant, t_final: float, path: Path | None = None) -> Reference:
     """The reference object of a ``[reference]`` table, in the design coordinates.
 
     ``regulation``: the constant ``state`` (its velocities must be zero). ``quintic``: the
@@ -46,18 +45,23 @@ def reference_from_spec(spec: ReferenceSpec, design: Plant, t_final: float) -> R
     if spec.kind == "regulation":
         x = spec.state.reshape(-1, 2)
         if np.any(x[:, 1]):
-            raise ScenarioError("reference.state: a regulation set point must have zero velocities")
+            raise ScenarioError(f"{path}: reference.state: a regulation set point must have zero velocities")
         return Regulation(x[:, 0], design.names)
     form = UMSForm(design)
     start, goal = spec.start.reshape(-1, 2), spec.goal.reshape(-1, 2)
     if np.any(start[:, 1]) or np.any(goal[:, 1]):
-        raise ScenarioError("reference: a quintic moves rest to rest; start and goal velocities must be zero")
+        raise ScenarioError(f"{path}: reference: a quintic moves rest to rest; start and goal velocities must be zero")
     return QuinticWithShapeDynamics(form, start[:, 0], goal[form.ix, 0], spec.duration, t_final, spec.t_start)
 
 
-def design_plant(plant: PinocchioPlant, coordinates: str) -> Plant:
+def design_plant(plant: PinocchioPlant, coordinates: str, path: Path | None = None) -> Plant:
     """The plant in the scenario's coordinates: ``"tip"`` (Eq. 31) or ``"joint"``."""
-    return tip_coordinates(plant) if coordinates == "tip" else plant
+    if coordinates == "joint":
+        return plant
+    try:
+        return tip_coordinates(plant)
+    except UmsctlError as exc:
+        raise ScenarioError(f"{path}: plant.coordinates = 'tip': {exc} (use coordinates = 'joint')") from None
 
 
 @dataclass
@@ -144,9 +148,9 @@ def run_controller(scenario: Scenario, spec: ControllerSpec, plant: PinocchioPla
         ``progress(t)`` during the run.
     """
     plant = plant or build_plant(scenario.plant, scenario.path)
-    design = design_plant(plant, scenario.plant.coordinates)
+    design = design_plant(plant, scenario.plant.coordinates, scenario.path)
     t_end = scenario.settings.t_final if t_final is None else t_final
-    reference = reference_from_spec(scenario.reference, design, t_end)
+    reference = reference_from_spec(scenario.reference, design, t_end, scenario.path)
     try:
         controller = make_controller(spec.type, plant, reference, **spec.gains)
     except TypeError as exc:
@@ -154,9 +158,7 @@ def run_controller(scenario: Scenario, spec: ControllerSpec, plant: PinocchioPla
     controller.name = spec.label
     x0 = scenario.initial_state.reshape(-1, 2)
     q0, v0 = _to_plant(design, x0[:, 0]), _to_plant(design, x0[:, 1])
-    settings = scenario.settings
-    if t_final is not None:
-        settings = SimulationSettings(**{**settings.__dict__, "t_final": t_final})
+    settings = scenario.settings if t_final is None else replace(scenario.settings, t_final=t_final)
     result = simulate(plant, controller, q0, v0, settings, progress=progress)
     return derive_outcome(spec, result, plant, design, reference, output_index(scenario, design))
 
@@ -182,4 +184,5 @@ def derive_outcome(spec: ControllerSpec, result: SimulationResult, plant: Pinocc
         layer = plant.layers[0]
         tip = result.q[:, layer.sd] @ layer.integrals.tip
     metrics = compute_metrics(result.t, q[:, output], qd[:, output], result.tau, tip, result.diverged)
-    return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units), design.input_units, output, q, v, e, ed, pe, tip, metrics)
+    return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units),
+                      design.input_units, output, q, v, e, ed, pe, tip, metrics)
