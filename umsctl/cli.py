@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from umsctl import __version__
 from umsctl.exceptions import ParameterError
 from umsctl.plant import Plant, PinocchioPlant, linearize, load_plant, tip_coordinates
 from umsctl.plant.loading import BUNDLED_MODELS, EXAMPLE_ROBOT_DATA_MODELS
@@ -225,6 +226,7 @@ def run_compare(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The ``umsctl`` argument parser with all subcommands."""
     parser = argparse.ArgumentParser(prog="umsctl", description=__doc__.split("\n")[0].strip())
+    parser.add_argument("--version", action="version", version=f"umsctl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("linearize", help="A, B of the linearisation about a state (Eq. 44 order)")
