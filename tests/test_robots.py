@@ -482,6 +482,61 @@ def test_backstepping_closed_loop_at_the_top_is_eq21_plus_the_internal_dynamics(
     assert np.max(got.real) < 0
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_designed_gain_keeps_its_margin_from_the_singular_gain_and_stabilises(name):
+    """design_gain's K on a rigid robot (g0 != 0): sigma_min(1 - K g0) >= 0.5 with g0 from the
+    analytic model's M at the upright, on the stable side of the singular gain 1/g0; the closed
+    loop with that K (c1 = 2, c2 = 5, lambda = 5) has a central-difference Jacobian at the upright
+    with exactly the eigenvalues of Eq. 21 and of internal_dynamics, all stable."""
+    from umsctl.controllers.backstepping import internal_dynamics
+    from umsctl.controllers.registry import make_controller
+    from umsctl.trajectories import Regulation
+    from umsctl.ums import UMSForm
+
+    p = plant(name)
+    c = make_controller("backstepping", p, Regulation(np.zeros(2), p.names), c1=2.0, c2=5.0, lam=5.0)
+    M = REFERENCES[name].M(np.zeros(2))
+    g0 = -M[1, 0] / M[1, 1]
+    K = float(c.gain_design.K[0, 0])
+    assert abs(1.0 - K * g0) >= 0.5 and (1.0 - K * g0) < 0.0       # beyond 1/g0, as the tuned gains
+    assert c.gain_design.margin == pytest.approx(abs(1.0 - K * g0), rel=1e-9)
+
+    def field(x):
+        tau, chi_dot = c.evaluate(0.0, x[:2], x[2:4], x[4:])
+        return np.concatenate([x[2:4], p.forward_dynamics(x[:2], x[2:4], tau), chi_dot])
+
+    J = np.column_stack([(field(1e-7 * e) - field(-1e-7 * e)) / 2e-7 for e in np.eye(5)])
+    internal = np.linalg.eigvals(internal_dynamics(UMSForm(p), np.zeros(2), c.K))
+    got = np.sort_complex(np.linalg.eigvals(J))
+    np.testing.assert_allclose(got, np.sort_complex(np.concatenate([np.linalg.eigvals(c.z_dynamics()), internal])),
+                               rtol=1e-5)
+    assert np.max(got.real) < 0 and np.max(internal.real) == pytest.approx(c.gain_design.abscissa, rel=1e-9)
+
+
+def test_design_gain_without_the_margin_lands_on_the_singular_gain():
+    """Why the margin: on the cart-pole the unconstrained abscissa is smallest at K = 1/g0, where
+    the fast internal eigenvalue goes to -infinity (measured 3e-7 from it, -8e7 1/s)."""
+    from umsctl.controllers.backstepping import design_gain
+    from umsctl.ums import UMSForm
+
+    M = REFERENCES["cartpole"].M(np.zeros(2))
+    gd = design_gain(UMSForm(plant("cartpole")), np.zeros(2), margin=0.0)
+    assert abs(1.0 + gd.K[0, 0] * M[1, 0] / M[1, 1]) < 1e-3 and gd.eigenvalues[-1].real < -1e6
+
+
+@pytest.mark.parametrize("name, options, message", [
+    ("cartpole", {"max_gain": 0.3}, "no K with [|]K_ij[|] <= 0.3 gives stable internal dynamics"),  # needs K < -0.434
+    ("pendubot", {"margin": 1.0}, "sigma_min[(]I - K g0[)] >= 1 .*: the best abscissa found is [+]"),  # K in (-1, -0.576)
+])
+def test_design_gain_refuses_when_no_admissible_gain_exists(name, options, message):
+    from umsctl.controllers.backstepping import design_gain
+    from umsctl.exceptions import ParameterError
+    from umsctl.ums import UMSForm
+
+    with pytest.raises(ParameterError, match=message):
+        design_gain(UMSForm(plant(name)), np.zeros(2), **options)
+
+
 def test_vertical_sflfjm_swingup_tracks_its_reference():
     """The first 0.3 s of the swing-up: q_r follows the closed-form quintic
     -pi + 2 pi (10 s^3 - 15 s^4 + 6 s^5), s = t / 2 s, and the whole state error stays below 1e-7."""

@@ -674,22 +674,39 @@ class GainDesign:
     eigenvalues : numpy.ndarray, shape (2 n_s,), complex
         Internal-dynamics eigenvalues (1/s), sorted by real part, largest first.
     abscissa : float
-        Largest real part (1/s); negative means stable internal dynamics.
+        Largest real part (1/s); negative (stable internal dynamics) by construction.
+    margin : float
+        :math:`\\sigma_{min}(I - K g_0)` at the design point, at least the requested margin
+        (1 when g0 = 0).
     """
 
     K: np.ndarray
     eigenvalues: np.ndarray
     abscissa: float
+    margin: float
+
+
+#: Objective of infeasible points in :func:`design_gain`: above any feasible abscissa (1/s).
+_INFEASIBLE = 1e12
 
 
 def design_gain(form: UMSForm, q_eq: np.ndarray, *, starts: int = 8, seed: int = 0,
-                max_gain: float = 10.0) -> GainDesign:
-    r"""Choose K for stable, fast internal dynamics: minimise their spectral abscissa.
+                max_gain: float = 20.0, margin: float = 0.5) -> GainDesign:
+    r"""Choose K for stable, fast internal dynamics away from the singular set of Eq. 20.
 
-    Procedure: :math:`\min_K \max_i \operatorname{Re}\lambda_i(A_{int}(K))` over
-    :math:`|K_{ij}| \le` ``max_gain`` (a static output-feedback problem: K multiplies
-    :math:`e_1 + e_2`, so the eigenvalues cannot be placed at will), by Nelder-Mead from
-    ``starts`` seeded random starting points, keeping the best. Deterministic for a given seed.
+    Procedure: :math:`\min_K \max_i \operatorname{Re}\lambda_i(A_{int}(K))` (a static
+    output-feedback problem: K multiplies :math:`e_1 + e_2`, so the eigenvalues cannot be
+    placed at will) subject to :math:`|K_{ij}| \le` ``max_gain`` and
+    :math:`\sigma_{min}(I - K g_0) \ge` ``margin`` with :math:`g_0 = g(q^\star)`. At rest
+    :math:`b = g_0` in :math:`\dot\Omega = a + b u`, so the constraint keeps Eq. 20,
+    :math:`(I - Kb)u = \mathrm{rhs} + Ka`, solvable with that margin at the design point; without
+    it the abscissa is smallest on the singular set itself (the fast internal eigenvalue goes to
+    :math:`-\infty` there), where u is unbounded. Nelder-Mead on the abscissa with a penalty above
+    every feasible value (:data:`_INFEASIBLE` plus the violation) outside the constraints, from
+    ``starts`` seeded random points in :math:`[-1, 1]`, ``starts`` in the whole box and, for one
+    external variable with :math:`g_0 \ne 0`, the two points on the line of :math:`g_0^T` with
+    :math:`1 - K g_0 = \pm(1 + \text{margin})` (both sides of the singular set); the best feasible
+    end point is kept. Deterministic for a given seed.
 
     Parameters
     ----------
@@ -697,40 +714,72 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, starts: int = 8, seed: int =
     q_eq : numpy.ndarray, shape (n,)
         Rest point in the form's coordinates (the regulation set point).
     starts, seed : int
+        Random starting points per box (two boxes) and the generator's seed.
     max_gain : float
-        Bound on each entry of K (a penalty outside).
+        Bound on each entry of K.
+    margin : float
+        Smallest admissible :math:`\sigma_{min}(I - K g_0)`, dimensionless for a rotation shape
+        variable and external variable (units of 1/g0 otherwise); irrelevant when g0 = 0.
 
     Returns
     -------
     GainDesign
         Cached: the same linearisation and options return the same result without a search.
+
+    Raises
+    ------
+    ParameterError
+        No K found in the box with stable internal dynamics and the margin (the message gives
+        the best abscissa found under the constraints), or a non-positive bound or a negative
+        margin.
     """
+    if not (np.isfinite(max_gain) and max_gain > 0.0) or not (np.isfinite(margin) and margin >= 0.0):
+        raise ParameterError(f"design_gain needs max_gain > 0 and margin >= 0, got {max_gain!r}, {margin!r}")
     nx, ns = form.n_x, form.n_s
     lin = _InternalLinearisation(form, q_eq)
-    key = (nx, ns, starts, seed, float(max_gain)) + tuple(
-        x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, lin.g0))
+    g0, I = lin.g0, np.eye(nx)
+    key = (nx, ns, starts, seed, float(max_gain), float(margin)) + tuple(
+        x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, g0))
     if key in _DESIGNS:
         return _DESIGNS[key]
 
-    def abscissa(x: np.ndarray) -> float:
-        over = np.max(np.abs(x)) - max_gain
-        A = lin.matrix(x.reshape(nx, ns))
-        return float(np.max(np.linalg.eigvals(A).real)) + (1e3 * over if over > 0 else 0.0)
+    def sigma(K: np.ndarray) -> float:
+        return float(np.linalg.svd(I - K @ g0, compute_uv=False)[-1])
+
+    def objective(x: np.ndarray) -> float:
+        K = x.reshape(nx, ns)
+        violation = max(float(np.max(np.abs(x))) - max_gain, margin - sigma(K), 0.0)
+        if violation > 0.0:
+            return _INFEASIBLE * (1.0 + violation)
+        try:
+            ev = np.linalg.eigvals(lin.matrix(K))
+        except np.linalg.LinAlgError:
+            return _INFEASIBLE
+        return float(np.max(ev.real)) if np.all(np.isfinite(ev)) else _INFEASIBLE
 
     rng = np.random.default_rng(seed)
+    x0s = list(rng.uniform(-1.0, 1.0, (starts, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (starts, nx * ns)))
+    gg = float(g0.ravel() @ g0.ravel())
+    if nx == 1 and gg > 0.0:
+        x0s += [s * g0.ravel() / gg for s in (-margin, 2.0 + margin)]   # 1 - K g0 = 1 + margin, -(1 + margin)
     best = None
-    for _ in range(starts):
-        x0 = rng.uniform(-1.0, 1.0, nx * ns)
-        r = minimize(abscissa, x0, method="Nelder-Mead",
+    for x0 in x0s:
+        r = minimize(objective, x0, method="Nelder-Mead",
                      options={"maxiter": 600 * nx * ns, "xatol": 1e-6, "fatol": 1e-6})
-        if best is None or r.fun < best.fun:
+        if r.fun < _INFEASIBLE and (best is None or r.fun < best.fun):
             best = r
+    if best is None or best.fun >= 0.0:
+        found = ("no point satisfies the constraints" if best is None else
+                 f"the best abscissa found is {best.fun:+.4g} 1/s at K = {best.x.reshape(nx, ns).tolist()}")
+        raise ParameterError(f"no K with |K_ij| <= {max_gain:g} gives stable internal dynamics with "
+                             f"sigma_min(I - K g0) >= {margin:g} (g0 = {g0.tolist()}): {found}; give K, "
+                             "or widen max_gain or lower margin")
     K = best.x.reshape(nx, ns)
     ev = np.linalg.eigvals(lin.matrix(K))
     ev = ev[np.argsort(-ev.real)]
     K.flags.writeable = False
     ev.flags.writeable = False
-    _DESIGNS[key] = GainDesign(K, ev, float(ev[0].real))
+    _DESIGNS[key] = GainDesign(K, ev, float(ev[0].real), sigma(K))
     return _DESIGNS[key]
 
 

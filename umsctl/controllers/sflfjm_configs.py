@@ -16,7 +16,8 @@ r"""The two named block-backstepping configurations for the SFLFJM (and other Cl
     plant. Design procedure for K when it is not given: :func:`~umsctl.controllers.backstepping.design_gain`
     minimises the spectral abscissa of the internal (zero) dynamics linearised at the
     reference's configuration at t = 0 (the set point for regulation) over
-    :math:`|K_{ij}| \le 10`; the result (K, eigenvalues) is on ``controller.gain_design``.
+    :math:`|K_{ij}| \le 20` with :math:`\sigma_{min}(I - K g_0) \ge 0.5` (no effect when
+    g = 0); the result (K, eigenvalues, margin) is on ``controller.gain_design``.
     On the paper plant it gives :math:`K \approx [-0.057, -0.352, 0.886]` (a negative gain on
     :math:`\theta_L`) with internal eigenvalues of real part about -96 1/s.
 
