@@ -137,37 +137,6 @@ class FlexibleLinkLayer:
             h_delta -= (-self.gx * st + self.gy * ct) * self.s          # -a(theta) s
         return h_theta, h_delta
 
-    def elimination_parts(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, np.ndarray]:
-        r"""The layer's terms in forward dynamics by elimination of its constant modal block.
-
-        With :math:`\ddot\delta = -M_\delta^{-1}(h_\delta + c\,\ddot\theta)`, the joint sees
-        the inertia and force below (the Schur complement), and then
-        :math:`\ddot\delta = -M_\delta^{-1}h_\delta - M_\delta^{-1}c\,\ddot\theta`.
-
-        Returns
-        -------
-        force : float
-            :math:`c^TM_\delta^{-1}h_\delta - h_\theta` in N m, to add to the joint's force.
-        inertia : float
-            :math:`\delta^TW\delta - c^TM_\delta^{-1}c` in kg m^2, to add to its armature.
-        minus_Md_inv_h : numpy.ndarray, shape (N,)
-            :math:`-M_\delta^{-1}h_\delta` in m/s^2 (a view).
-        """
-        N = self.n_modes
-        d = q[self.sd]
-        y = self.R.dot(d)
-        Wd = y[:N]
-        w = float(v[self.it])
-        h_theta = 2.0 * w * float(Wd.dot(v[self.sd]))
-        minus_E_h = y[N + 1:2 * N + 2] - (w * w) * y[2 * N + 2:]   # -E h_delta without gravity
-        if self.has_gravity:
-            th = float(q[self.it])
-            st, ct = math.sin(th), math.cos(th)
-            h_theta += (self.gx * ct + self.gy * st) * float(y[N])      # -a'(theta) s^T delta
-            minus_E_h += (-self.gx * st + self.gy * ct) * self.E_s       # -E (-a(theta) s)
-        return (-float(minus_E_h[0]) - h_theta, float(Wd.dot(d)) - self.c_Md_inv_c,
-                minus_E_h[1:])
-
     def add_bias(self, h: np.ndarray, q: np.ndarray, v: np.ndarray) -> None:
         """Add the layer's Coriolis, centrifugal, stiffness and gravity forces into h (n,)."""
         h_theta, h_delta = self.bias_parts(q, v)

@@ -15,7 +15,8 @@ Pinocchio's analytic RNEA derivatives and the layer's closed forms.
 Forward dynamics eliminates the modal block: each link's :math:`M_\delta` is constant, so
 :math:`\ddot\delta = -M_\delta^{-1}(h_\delta + c\,\ddot\theta)` and the rigid part is one
 ``pin.aba`` call with the Schur complement :math:`\delta^TW\delta - c^TM_\delta^{-1}c` added to
-the link joint's armature.
+the link joint's armature. The glue around ``pin.aba`` (springs, inputs, the Schur complement,
+the modal accelerations) is compiled with numba (:mod:`umsctl.plant._kernels`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from umsctl.exceptions import ParameterError
+from umsctl.plant import _kernels
 from umsctl.plant.base import Plant
 from umsctl.plant.description import RobotDescription
 from umsctl.plant.modal_layer import FlexibleLinkLayer
@@ -112,7 +114,10 @@ class PinocchioPlant(Plant):
         self._M_const = np.zeros((n, n))
         for layer in self.layers:
             layer.add_mass(self._M_const, np.zeros(n))
-        self._f_rigid = np.zeros(self.nr)  # scratch: the rigid generalised forces for aba
+        # Packed constants and scratch buffers of the compiled forward-dynamics kernels.
+        self._ints, self._floats, n_scratch = _kernels.pack(self.nr, self._inputs, self._springs,
+                                                            self.base_armature, self.layers)
+        self._f_rigid, self._armature, self._scratch = np.zeros(self.nr), np.zeros(self.nr), np.zeros(n_scratch)
 
     def _spring_forces(self, q: np.ndarray) -> list[float]:
         """Spring forces K_s (q - q0) on the rigid coordinates, as a list of nr floats."""
@@ -172,27 +177,15 @@ class PinocchioPlant(Plant):
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         nr = self.nr
-        f = [-force for force in self._spring_forces(q)]
-        for row, col in self._inputs:
-            f[row] += float(tau[col])
+        f, armature, scratch = self._f_rigid, self._armature, self._scratch
+        _kernels.prepare(q, v, tau, self._ints, self._floats, f, armature, scratch)
         if not self.layers:
-            return pin.aba(self.model, self.data, q, v, np.array(f))
-        armature = self.base_armature.copy()
-        eliminated = []
-        for layer in self.layers:  # Schur complement of the constant modal block
-            force, inertia, minus_Md_inv_h = layer.elimination_parts(q, v)
-            armature[layer.it] += inertia
-            f[layer.it] += force
-            eliminated.append(minus_Md_inv_h)
-        f_rigid = self._f_rigid
-        f_rigid[:] = f
+            return pin.aba(self.model, self.data, q, v, f)
         self.model.armature = armature
         try:
-            a_rigid = pin.aba(self.model, self.data, q[:nr], v[:nr], f_rigid)
+            a_rigid = pin.aba(self.model, self.data, q[:nr], v[:nr], f)
         finally:
             self.model.armature = self.base_armature
         a = np.empty(self.n)
-        a[:nr] = a_rigid
-        for layer, minus_Md_inv_h in zip(self.layers, eliminated):
-            a[layer.sd] = minus_Md_inv_h - layer.Md_inv_c * float(a_rigid[layer.it])
+        _kernels.finish(a_rigid, self._ints, self._floats, scratch, a)
         return a

@@ -1,0 +1,124 @@
+r"""Compiled (numba) kernels of the plant's forward dynamics: the glue around ``pin.aba``.
+
+At 2-4 degrees of freedom numpy's per-call overhead (0.3-1 us per small operation) costs more
+than Pinocchio's algorithms, so the small loops that turn (q, v, tau) into the rigid forces, the
+modal Schur complement and the modal accelerations are compiled with numba (a well-kept JIT
+compiler; ``cache=True`` keeps the machine code between runs). The formulas are those of
+:class:`umsctl.plant.modal_layer.FlexibleLinkLayer` in the eliminated form documented in
+:mod:`umsctl.plant.pinocchio_plant`; the tests compare the result with ``solve(M, B tau - h)``.
+
+All constants travel in two flat arrays (few arguments keep numba's dispatch cheap), built by
+:func:`pack`:
+
+``ints``
+    ``[n_inputs, n_springs, n_layers, nr, input rows..., input cols..., spring i..., spring j...,
+    then per layer: it, d0, N, offset of R, offset of E_s, offset of Md_inv_c, offset of scratch]``
+``floats``
+    ``[spring k..., spring rest..., base armature (nr)..., then per layer: c^T Md^-1 c, gx, gy,
+    R (3N + 3, N) row-major, E_s (N + 1), Md^-1 c (N)]``
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_HEAD = 4  # n_inputs, n_springs, n_layers, nr
+
+
+def pack(nr: int, inputs, springs, base_armature: np.ndarray, layers) -> tuple[np.ndarray, np.ndarray, int]:
+    """Flat (ints, floats) for the kernels and the scratch length (sum of N + 1 over layers).
+
+    Parameters
+    ----------
+    nr : int
+        Number of rigid coordinates.
+    inputs : list of (row, col)
+        Actuated coordinate index and input index.
+    springs : list of (i, j, k, rest)
+        Spring between coordinates i and j (j < 0: to the ground), stiffness k, rest value.
+    base_armature : numpy.ndarray, shape (nr,)
+    layers : list of FlexibleLinkLayer
+    """
+    ints = [len(inputs), len(springs), len(layers), nr]
+    ints += [r for r, _ in inputs] + [c for _, c in inputs]
+    ints += [i for i, _, _, _ in springs] + [j for _, j, _, _ in springs]
+    floats = [k for _, _, k, _ in springs] + [r for _, _, _, r in springs] + list(base_armature)
+    scratch = 0
+    per_layer = []
+    for layer in layers:
+        N = layer.n_modes
+        head = len(floats)
+        floats += [layer.c_Md_inv_c, layer.gx, layer.gy]
+        r_off = len(floats)
+        floats += list(np.ascontiguousarray(layer.R).ravel())
+        e_off = len(floats)
+        floats += list(layer.E_s)
+        m_off = len(floats)
+        floats += list(layer.Md_inv_c)
+        per_layer += [layer.it, layer.sd.start, N, head, r_off, e_off, m_off, scratch]
+        scratch += N + 1
+    return np.array(ints + per_layer, dtype=np.int64), np.array(floats, dtype=float), scratch
+
+
+@numba.njit(cache=True)
+def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
+    """Rigid forces ``B_r tau - K_s(q - q0)`` plus each layer's Schur complement into
+    ``f_out`` (nr,), the armature with each layer's extra inertia into ``armature_out`` (nr,),
+    and each layer's :math:`-E h_\\delta` into ``scratch``."""
+    n_in, n_sp, n_lay, nr = ints[0], ints[1], ints[2], ints[3]
+    p = _HEAD
+    for i in range(nr):
+        f_out[i] = 0.0
+        armature_out[i] = floats[2 * n_sp + i]
+    for s in range(n_sp):
+        i, j = ints[p + 2 * n_in + s], ints[p + 2 * n_in + n_sp + s]
+        x = floats[s] * (q[i] - (q[j] if j >= 0 else 0.0) - floats[n_sp + s])
+        f_out[i] -= x
+        if j >= 0:
+            f_out[j] += x
+    for c in range(n_in):
+        f_out[ints[p + c]] += tau[ints[p + n_in + c]]
+    base = p + 2 * n_in + 2 * n_sp
+    for L in range(n_lay):
+        o = base + 8 * L
+        it, d0, N, head, r_off, e_off, s_off = ints[o], ints[o + 1], ints[o + 2], ints[o + 3], ints[o + 4], ints[o + 5], ints[o + 7]
+        rows = 3 * N + 3
+        y = np.empty(rows)
+        for r in range(rows):
+            acc = 0.0
+            for k in range(N):
+                acc += floats[r_off + r * N + k] * q[d0 + k]
+            y[r] = acc
+        w = v[it]
+        h_theta = 0.0
+        dWd = 0.0
+        for k in range(N):
+            h_theta += y[k] * v[d0 + k]
+            dWd += y[k] * q[d0 + k]
+        h_theta *= 2.0 * w
+        gx, gy = floats[head + 1], floats[head + 2]
+        st, ct = math.sin(q[it]), math.cos(q[it])
+        h_theta += (gx * ct + gy * st) * y[N]            # -a'(theta) s^T delta
+        a = -gx * st + gy * ct                           # a(theta)
+        for k in range(N + 1):
+            scratch[s_off + k] = y[N + 1 + k] - w * w * y[2 * N + 2 + k] + a * floats[e_off + k]
+        armature_out[it] += dWd - floats[head]
+        f_out[it] += -scratch[s_off] - h_theta
+
+
+@numba.njit(cache=True)
+def finish(a_rigid, ints, floats, scratch, a_out):
+    """Full accelerations: the rigid ones, then each layer's
+    :math:`\\ddot\\delta = -M_\\delta^{-1}h_\\delta - M_\\delta^{-1}c\\,\\ddot\\theta`."""
+    n_in, n_sp, n_lay, nr = ints[0], ints[1], ints[2], ints[3]
+    for i in range(nr):
+        a_out[i] = a_rigid[i]
+    base = _HEAD + 2 * n_in + 2 * n_sp
+    for L in range(n_lay):
+        o = base + 8 * L
+        it, d0, N, m_off, s_off = ints[o], ints[o + 1], ints[o + 2], ints[o + 6], ints[o + 7]
+        for k in range(N):
+            a_out[d0 + k] = scratch[s_off + 1 + k] - floats[m_off + k] * a_rigid[it]
