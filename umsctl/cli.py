@@ -63,7 +63,8 @@ def parse_state(text: str | None, plant: Plant, default: np.ndarray) -> np.ndarr
         try:
             x = np.array([parse_number(tok) for tok in text.split(",")])
         except ValueError:
-            raise ParameterError(f"--at {text!r}: not a number list (numbers and pi, e.g. pi/2, separated by commas)") from None
+            raise ParameterError(f"--at {text!r}: not a number list "
+                                 "(numbers and pi, e.g. pi/2, separated by commas)") from None
     n = plant.n
     if x.size == n:
         x = np.column_stack([x, np.zeros(n)]).ravel()
@@ -95,7 +96,8 @@ def run_linearize(args: argparse.Namespace) -> int:
         return 0
     names = list(lin.state)
     print(f"Linearisation x_dot = A x + B tau of {args.model} about x0 = {np.round(lin.x0, 6).tolist()}")
-    print(f"(SI units: rad, m, s; inputs {', '.join(f'{n} in {u}' for n, u in zip(plant.input_names, plant.input_units))})\nA =")
+    inputs = ", ".join(f"{n} in {u}" for n, u in zip(plant.input_names, plant.input_units))
+    print(f"(SI units: rad, m, s; inputs {inputs})\nA =")
     print(_matrix_text(names, names, lin.A))
     print("B =")
     print(_matrix_text(names, list(plant.input_names), lin.B))

@@ -84,7 +84,8 @@ def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
     base = p + 2 * n_in + 2 * n_sp
     for L in range(n_lay):
         o = base + 8 * L
-        it, d0, N, head, r_off, e_off, s_off = ints[o], ints[o + 1], ints[o + 2], ints[o + 3], ints[o + 4], ints[o + 5], ints[o + 7]
+        it, d0, N, head = ints[o], ints[o + 1], ints[o + 2], ints[o + 3]
+        r_off, e_off, s_off = ints[o + 4], ints[o + 5], ints[o + 7]
         rows = 3 * N + 3
         y = np.empty(rows)
         for r in range(rows):

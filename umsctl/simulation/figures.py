@@ -68,7 +68,8 @@ def write_figures(out: Path, outcomes: list[RunOutcome]) -> list[Path]:
     paths = []
     for i, name in enumerate(names):
         paths.append(_figure(outcomes, lambda o, i=i: o.error[:, i], f"e_{name} [{units[i]}]",
-                             f"Tracking error of {name} (paper Fig. {2 + i})", out / f"fig{2 + i:02d}_error_{name}.png"))
+                             f"Tracking error of {name} (paper Fig. {2 + i})",
+                             out / f"fig{2 + i:02d}_error_{name}.png"))
     base = 2 + len(names)
     for i in range(len(names)):
         paths.append(_figure(outcomes, lambda o, i=i: o.momentum_error[:, i], f"p_e{i + 1} [SI]",

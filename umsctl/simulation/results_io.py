@@ -93,7 +93,8 @@ def write_results(out: Path, outcomes: list[RunOutcome], plant_names: tuple[str,
         atomic_write(path, write)
         written.append(path)
     atomic_write(out / "metrics.json", lambda f: json.dump({"format": FORMAT_VERSION, **summary}, f, indent=2))
-    atomic_write(out / "metrics.md", lambda f: f.write(metrics_table(summary["results"], input_units[0], outcomes[0].output_unit) + "\n"))
+    table = metrics_table(summary["results"], input_units[0], outcomes[0].output_unit)
+    atomic_write(out / "metrics.md", lambda f: f.write(table + "\n"))
     return written + [out / "metrics.json", out / "metrics.md"]
 
 
@@ -107,7 +108,8 @@ def metrics_table(results: list[dict], input_unit: str = "N m", output_unit: str
     ``input_unit`` labels the torque columns (``N`` for a force, as on the cart-pole) and
     ``output_unit`` the IAE's (the output's unit times s).
     """
-    lines = [f"| controller | diverged | settling time [s] | overshoot [%] | IAE [{output_unit} s] | peak torque [{input_unit}] "
+    lines = [f"| controller | diverged | settling time [s] | overshoot [%] | IAE [{output_unit} s] "
+             f"| peak torque [{input_unit}] "
              f"| RMS torque [{input_unit}] | residual tip deflection [m] | wall time [s] |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
