@@ -79,6 +79,11 @@ class Plant(ABC):
     def nonlinear_effects_derivatives(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dh/dq, dh/dv), each shape (n, n), ``[i, j] = d h_i / d x_j``."""
 
+    def stiffness_matrix(self, q: np.ndarray) -> np.ndarray:
+        """:math:`K(q) = \\partial h/\\partial q` at rest, shape (n, n): springs, modal stiffness and the
+        gravity Hessian (the paper's K of Eq. 28, or :math:`\\bar K = KT` of Eq. 38 in q_r coordinates)."""
+        return self.nonlinear_effects_derivatives(q, np.zeros(self.n))[0]
+
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations :math:`\\ddot q = M^{-1}(B\\tau - h)`, shape (n,)."""
         return np.linalg.solve(self.mass_matrix(q), self.B @ tau - self.nonlinear_effects(q, v))

@@ -50,7 +50,7 @@ def natural_frequencies(plant: Plant, q: np.ndarray, rtol: float = 1e-9) -> Natu
     """
     plant.check_state(q)
     M = plant.mass_matrix(q)
-    K = plant.nonlinear_effects_derivatives(q, np.zeros(plant.n))[0]
+    K = plant.stiffness_matrix(q)
     lam = scipy.linalg.eigh(0.5 * (K + K.T), 0.5 * (M + M.T), eigvals_only=True)
     scale = max(np.max(np.abs(lam)), np.finfo(float).tiny)
     rigid = np.abs(lam) <= rtol * scale
