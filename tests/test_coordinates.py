@@ -29,7 +29,7 @@ def test_mbar_kbar_b_and_momentum_follow_eq_36_to_40(variant, params, rel_err):
         Mbar = np.block([[np.array([[Mrr]]), -Mrr * Phi[None, :]],
                          [np.zeros((3, 1)), Mff]])                # Eq. 36
         assert rel_err(paper.mass_matrix(qbar), Mbar) < 1e-12
-        K = ref.stiffness_matrix(q)
+        K = ref.elastic_stiffness()                                # the Appendix's K (horizontal plane)
         Krr, Krf, Kfr, Kff = K[:1, :1], K[:1, 1:], K[1:, :1], K[1:, 1:]
         Kbar = np.block([[Krr, Krf - Krr @ Phi[None, :]],
                          [Kfr, Kff - Kfr @ Phi[None, :]]])         # Eq. 38

@@ -65,7 +65,7 @@ def test_stiffness_and_gravity_match_appendix(variant, params, n_modes, sflfjm_s
     err_K = err_G = 0.0
     for q, _ in sflfjm_states(plant_h.n, seed=10 + n_modes):
         h_hor = plant_h.nonlinear_effects(q, zero)
-        err_K = max(err_K, rel_err(h_hor, ref_h.stiffness_matrix() @ q))
+        err_K = max(err_K, rel_err(h_hor, ref_h.elastic_stiffness() @ q))
         err_G = max(err_G, rel_err(plant_v.nonlinear_effects(q, zero) - h_hor, ref_v.gravity_vector(q)))
     assert err_K <= TOL, f"K q: max relative error {err_K:.2e}"
     assert err_G <= TOL, f"G: max relative error {err_G:.2e}"

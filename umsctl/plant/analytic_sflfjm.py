@@ -293,8 +293,9 @@ class AnalyticSFLFJM(Plant):
         """The Appendix's C(q, qdot), shape (n, n), in kg m^2/s (so that C qdot is in N m, N)."""
         return self._dissipation(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
 
-    def stiffness_matrix(self) -> np.ndarray:
-        """K, shape (n, n): joint spring (N m/rad) and :math:`EI\\Phi_{xx}` (N/m); a copy."""
+    def elastic_stiffness(self) -> np.ndarray:
+        """The Appendix's constant K, shape (n, n): joint spring (N m/rad) and :math:`EI\\Phi_{xx}`
+        (N/m), without gravity; a copy. (:meth:`stiffness_matrix` adds the gravity Hessian.)"""
         return self.K.copy()
 
     def gravity_vector(self, q: np.ndarray) -> np.ndarray:
