@@ -128,6 +128,9 @@ def test_simulate_json_and_files(capsys, tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["results"][0]["iae"] == pytest.approx(r["iae"])
     assert not list(tmp_path.glob(".*"))   # no temporary files left behind
     assert math.isclose(abs(table["e_q_r_rad"][0]), math.pi / 2)
+    # p_e = Mbar e_dot = M q_dot for regulation (Eq. 40): its first row is I_r h^2 theta_J_dot
+    np.testing.assert_allclose(table["p_e_1_N_m_s"], 1.2e-4 * table["theta_J_dot_rads"], rtol=1e-9, atol=1e-15)
+    assert "p_e_3_N_s" in table.dtype.names
 
 
 def test_force_input_is_labelled_in_newtons(capsys, tmp_path):

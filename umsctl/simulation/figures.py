@@ -72,7 +72,7 @@ def write_figures(out: Path, outcomes: list[RunOutcome]) -> list[Path]:
                              out / f"fig{2 + i:02d}_error_{name}.png"))
     base = 2 + len(names)
     for i in range(len(names)):
-        paths.append(_figure(outcomes, lambda o, i=i: o.momentum_error[:, i], f"p_e{i + 1} [SI]",
+        paths.append(_figure(outcomes, lambda o, i=i: o.momentum_error[:, i], f"p_e{i + 1} [{outcomes[0].momentum_units[i]}]",
                              f"Momentum error p_e{i + 1} = (Mbar e_dot)_{i + 1} (paper Fig. {base + i})",
                              out / f"fig{base + i:02d}_momentum_error_{i + 1}.png"))
     unit = outcomes[0].input_units[0]

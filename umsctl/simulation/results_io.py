@@ -67,7 +67,7 @@ def columns(outcome: RunOutcome, plant_names: tuple[str, ...], units: tuple[str,
         cols += [f"{n} [{u}]" for n, u in zip(names, sub)] + [f"{n}_dot [{u}/s]" for n, u in zip(names, sub)]
         data += [outcome.q[:, extra], outcome.v[:, extra]]
     cols += named("e_", outcome.names)
-    cols += [f"p_e_{i} [SI momentum]" for i in range(1, len(outcome.names) + 1)]
+    cols += [f"p_e_{i} [{u}]" for i, u in enumerate(outcome.momentum_units, 1)]
     data += [outcome.error, outcome.momentum_error]
     if outcome.tip_deflection is not None:
         cols.append("tip_deflection [m]")

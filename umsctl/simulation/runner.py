@@ -109,6 +109,11 @@ class RunOutcome:
     metrics: Metrics
 
     @property
+    def momentum_units(self) -> tuple[str, ...]:
+        """Unit of each row of p_e = Mbar e_dot: N m s for an angle's equation, N s for a length's."""
+        return tuple("N m s" if u == "rad" else "N s" for u in self.units)
+
+    @property
     def output_unit(self) -> str:
         """Unit of the output coordinate (rad or m)."""
         return self.units[self.output]
