@@ -89,6 +89,16 @@ def simulate_lti(controller, A, B, x0, t_eval, jac):
     return sol.y
 
 
+def assert_paper_step_follows_expm(controller, lin, Acl, t):
+    """From rest at zero (x_e(0) = (-pi/2, 0, -pi/4, 0, ...)), the controlled LTI plant equals
+    expm(Acl t) x_e(0) at the times t."""
+    x0 = np.zeros(8)
+    x0[0], x0[2] = -np.pi / 2, -np.pi / 4
+    y = simulate_lti(controller, lin.A, lin.B, x0, t, Acl)
+    for k, tk in enumerate(t):
+        np.testing.assert_allclose(y[:, k], scipy.linalg.expm(Acl * tk) @ x0, rtol=0, atol=1e-7)
+
+
 def simulate_nonlinear(plant, controller, q0, v0, t_end, t_eval):
     """Integrate the nonlinear plant in its own coordinates under the controller (Radau)."""
     n = plant.n
@@ -139,12 +149,7 @@ def test_pd_on_lti_plant_matches_expm(plant, lin):
     K = np.empty((1, 8))
     K[0, 0::2], K[0, 1::2] = KP_EQ41, KD_EQ41
     Acl = lin.A - lin.B @ K
-    x0 = np.zeros(8)
-    x0[0], x0[2] = -np.pi / 2, -np.pi / 4
-    t = np.array([0.01, 0.1, 0.5])
-    y = simulate_lti(pd, lin.A, lin.B, x0, t, Acl)
-    for k, tk in enumerate(t):
-        np.testing.assert_allclose(y[:, k], scipy.linalg.expm(Acl * tk) @ x0, rtol=0, atol=1e-7)
+    assert_paper_step_follows_expm(pd, lin, Acl, np.array([0.01, 0.1, 0.5]))
 
 
 def test_pd_paper_gains_do_not_stabilise_table1():
@@ -279,12 +284,7 @@ def test_lqr_law_and_lti_simulation(plant, tip, lin):
         tau = lqr.evaluate(0.0, q, v, NO_XI)[0]
         assert tau[0] == pytest.approx(-(lqr.K[0] @ error_state(tip, q, v)), rel=1e-10)
     Acl = lin.A - lin.B @ lqr.K
-    x0 = np.zeros(8)
-    x0[0], x0[2] = -np.pi / 2, -np.pi / 4
-    t = np.array([0.001, 0.05, 0.5])
-    y = simulate_lti(lqr, lin.A, lin.B, x0, t, Acl)
-    for k, tk in enumerate(t):
-        np.testing.assert_allclose(y[:, k], scipy.linalg.expm(Acl * tk) @ x0, rtol=0, atol=1e-7)
+    assert_paper_step_follows_expm(lqr, lin, Acl, np.array([0.001, 0.05, 0.5]))
 
 
 def test_lqr_nonlinear_small_deviation_follows_linear_model(plant, tip):
