@@ -7,7 +7,9 @@ readers do not depend on the runner.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -38,12 +40,16 @@ class RunOutcome:
     error_rate : numpy.ndarray, shape (T, n)
         e_dot = v - v_d(t).
     momentum_error : numpy.ndarray, shape (T, n)
-        p_e = Mbar(q) e_dot (the paper's Figs. 6-9).
+        p_e = Mbar(q) e_dot (the paper's Figs. 6-9); computed from ``mass_matrix`` on first
+        access (one mass matrix per output sample: the result files and figures read it, the
+        sweep and batch summaries do not).
     tip_deflection : numpy.ndarray, shape (T,) or None
         xi(L, t) = sum phi_i(L) delta_i in m.
     metrics : Metrics
     design : dict or None
         The controller's design (``controller.design()``, JSON-ready), read after the run.
+    mass_matrix : callable
+        ``mass_matrix(q) -> (n, n)`` of the design plant, for ``momentum_error``.
     """
 
     label: str
@@ -57,11 +63,18 @@ class RunOutcome:
     v: np.ndarray
     error: np.ndarray
     error_rate: np.ndarray
-    momentum_error: np.ndarray
     tip_deflection: np.ndarray | None
     metrics: Metrics
     trim_correction: np.ndarray | None = None
     design: dict | None = None
+    mass_matrix: Callable[[np.ndarray], np.ndarray] | None = field(default=None, repr=False)
+
+    @cached_property
+    def momentum_error(self) -> np.ndarray:
+        """p_e = Mbar(q) e_dot, shape (T, n), in N m s (angles) or N s (lengths)."""
+        if self.mass_matrix is None:
+            raise ValueError("this outcome has no mass matrix to compute the momentum error from")
+        return np.array([self.mass_matrix(q) @ ed for q, ed in zip(self.q, self.error_rate)]).reshape(self.error.shape)
 
     @property
     def momentum_units(self) -> tuple[str, ...]:

@@ -196,12 +196,11 @@ def derive_outcome(spec: ControllerSpec, result: SimulationResult, plant: Pinocc
     for i, t in enumerate(result.t):
         qd[i], vd[i], _ = reference(t)
     e, ed = q - qd, v - vd
-    pe = np.array([design.mass_matrix(q[i]) @ ed[i] for i in range(len(result.t))]).reshape(e.shape)
     tip = None
     if plant.flexible_layers:
         layer = plant.flexible_layers[0]
         tip = result.q[:, layer.sd] @ layer.integrals.tip
     metrics = compute_metrics(result.t, q[:, output], qd[:, output], result.tau, tip, result.diverged)
     return RunOutcome(spec.label, spec.type, result, tuple(design.names), tuple(design.units),
-                      design.input_units, output, q, v, e, ed, pe, tip, metrics,
-                      getattr(reference, "trim_correction", None))
+                      design.input_units, output, q, v, e, ed, tip, metrics,
+                      getattr(reference, "trim_correction", None), mass_matrix=design.mass_matrix)
