@@ -28,7 +28,7 @@ import numpy as np
 from umsctl.exceptions import ScenarioError
 from umsctl.plant.coordinates import COORDINATE_SYSTEMS
 from umsctl.plant.modes import MODE_FAMILIES
-from umsctl.simulation.simulator import INTEGRATORS, SimulationSettings
+from umsctl.simulation.simulator import FIXED_STEP, INTEGRATORS, SimulationSettings
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ class Scenario:
 MAX_OUTPUT_SAMPLES = 1_000_000
 #: Largest number of control samples t_final * control_rate (each a separate integration).
 MAX_CONTROL_SAMPLES = 1_000_000
-#: Largest number of integrator steps asked for: t_final / dt for ``rk4``, and the least number
+#: Largest number of integrator steps asked for: t_final / dt for ``rk4`` and ``etd2``, and the least number
 #: of steps an adaptive integrator takes, t_final / max_step.
 MAX_STEPS = 100_000_000
 #: Largest number of ``[[controller]]`` entries in one scenario.
@@ -147,7 +147,7 @@ def check_work(settings: SimulationSettings, where: str) -> None:
         raise ScenarioError(f"{where}: t_final * control_rate = {s.t_final:g} s * {s.control_rate:g} Hz asks "
                             f"for {s.t_final * s.control_rate:.3g} control samples, more than the limit of "
                             f"{MAX_CONTROL_SAMPLES:,}")
-    key, step = ("dt", s.dt) if s.integrator == "rk4" else ("max_step", s.max_step)
+    key, step = ("dt", s.dt) if s.integrator in FIXED_STEP else ("max_step", s.max_step)
     if s.t_final / step > MAX_STEPS:
         raise ScenarioError(f"{where}: t_final / {key} = {s.t_final:g} s / {step:g} s asks for "
                             f"{s.t_final / step:.3g} integrator steps ({s.integrator}), more than the limit of {MAX_STEPS:,}")
@@ -379,6 +379,7 @@ def load_scenario(path: str | Path, n_coordinates: int | None = None, data: dict
     settings = SimulationSettings(
         t_final=st.positive("t_final"),
         integrator=integrator, jacobian=st.get("jacobian", bool, defaults.jacobian),
+        jacobian_every=st.positive("jacobian_every", defaults.jacobian_every, integer=True),
         compiled=st.get("compiled", bool, defaults.compiled),
         rtol=st.positive("rtol", defaults.rtol), atol=st.positive("atol", defaults.atol),
         dt=st.positive("dt", defaults.dt), max_step=st.positive("max_step", defaults.max_step),

@@ -8,9 +8,12 @@ controller's internal states, with
 
 Control is continuous (the law is evaluated wherever the integrator needs it) or digital
 (sample-and-hold at ``control_rate`` Hz: tau and xi_dot are computed at the sample instants and
-held; xi is integrated with the held xi_dot). Integrators: ``"lsoda"`` (default: switches to
-BDF when the loop is stiff, as here with poles beyond -8000 1/s), ``"radau"``, ``"bdf"`` (scipy)
-and ``"rk4"`` (fixed step ``dt``). Runs are deterministic: no randomness, fixed tolerances.
+held; xi is integrated with the held xi_dot). Integrators: ``"auto"`` (the default, chosen by
+:func:`choose_integrator`), scipy's ``"lsoda"``, ``"radau"``, ``"bdf"``, ``"rk45"`` (compiled
+where the loop allows) and ``"dop853"``, and the fixed-step ``"rk4"`` and ``"etd2"`` (step
+``dt``; ``etd2`` integrates the closed-loop linearisation exactly, for long runs of lightly
+damped flexible modes the step need not resolve). Runs are deterministic: no randomness,
+fixed tolerances.
 
 A run stops early, and is marked diverged at that time, when the state becomes non-finite or
 its norm exceeds ``max_state_norm``; the partial results are kept.
@@ -28,6 +31,7 @@ import numpy as np
 from umsctl.exceptions import ParameterError
 from umsctl.plant.base import Plant
 from umsctl.simulation import compiled
+from umsctl.simulation.fixed_step import ETD2, RK4
 from umsctl.simulation.jacobian import closed_loop_jacobian, closed_loop_spectrum
 
 if TYPE_CHECKING:  # the controllers package loads scipy.optimize (0.4 s): not needed to import this
@@ -40,7 +44,9 @@ _ADAPTIVE = {"lsoda": "LSODA", "radau": "Radau", "bdf": "BDF", "rk45": "RK45", "
 #: refreshes its Jacobian so often that its own differences were cheaper on the paper runs
 #: (PD 0.20 against 0.34 s, LQR 0.11 against 0.16 s; SMC the other way, 3.3 against 2.3 s).
 _WITH_JACOBIAN = ("radau", "bdf")
-INTEGRATORS = ("auto", *_ADAPTIVE, "rk4")
+#: The fixed-step integrators (:mod:`umsctl.simulation.fixed_step`), step ``dt``.
+FIXED_STEP = ("rk4", "etd2")
+INTEGRATORS = ("auto", *_ADAPTIVE, *FIXED_STEP)
 
 #: Two times closer than this (s) are the same instant (sample and output grids, step ends).
 TIME_TOLERANCE = 1e-12
@@ -60,11 +66,14 @@ class SimulationSettings:
         Duration in s, > 0.
     integrator : str
         One of ``auto`` (chosen per run by :func:`choose_integrator`), ``lsoda``, ``radau``,
-        ``bdf``, ``rk45``, ``dop853``, ``rk4``.
+        ``bdf``, ``rk45``, ``dop853`` (adaptive), ``rk4``, ``etd2`` (fixed step ``dt``).
     jacobian : bool
         Give ``radau`` and ``bdf`` the exact closed-loop Jacobian
         (:mod:`umsctl.simulation.jacobian`); False: they difference the right-hand side.
-        ``lsoda`` always differences its own.
+        ``lsoda`` always differences its own; ``etd2`` always uses the exact one.
+    jacobian_every : int
+        ``etd2`` re-linearises the closed loop every this many steps (>= 1; it stays exact on
+        the linear part and of order 2 with a stale linearisation).
     compiled : bool
         Run ``rk45`` as one compiled function (:mod:`umsctl.simulation.compiled`) where the
         loop has a compiled form (PD, LQR, SMC on base-mounted rigid joints, continuous
@@ -73,7 +82,7 @@ class SimulationSettings:
     rtol, atol : float
         Tolerances of the adaptive integrators (> 0).
     dt : float
-        Step of ``rk4`` in s (> 0); also the largest step of the adaptive ones if
+        Step of ``rk4`` and ``etd2`` in s (> 0); also the largest step of the adaptive ones if
         ``max_step`` is not given.
     max_step : float
         Largest step of the adaptive integrators in s (``inf``: no limit).
@@ -94,6 +103,7 @@ class SimulationSettings:
     t_final: float = 5.0
     integrator: str = "auto"
     jacobian: bool = True
+    jacobian_every: int = 50
     compiled: bool = True
     rtol: float = 1e-8
     atol: float = 1e-10
@@ -114,6 +124,8 @@ class SimulationSettings:
             value = getattr(self, key)
             if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ParameterError(f"simulation setting {key} must be > 0, got {value!r}")
+        if isinstance(self.jacobian_every, bool) or not isinstance(self.jacobian_every, int) or self.jacobian_every < 1:
+            raise ParameterError(f"simulation setting jacobian_every must be an integer >= 1, got {self.jacobian_every!r}")
         if self.integrator not in INTEGRATORS:
             raise ParameterError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
 
@@ -322,6 +334,7 @@ class _Loop:
         self.evaluations = 0
         self.held_tau: np.ndarray | None = None
         self.held_xi_dot: np.ndarray | None = None
+        self.stepper: ETD2 | None = None  # kept across sample-and-hold segments
 
     def law(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(saturated tau, xi_dot) of the controller at (t, y)."""
@@ -373,30 +386,8 @@ def _integrate(loop: _Loop, ta, tb, y, s: SimulationSettings, t_out, Y, j):
         Y[j] = y
         j += 1
     rhs, diverging = loop.rhs, loop.diverging
-    if s.integrator == "rk4":
-        steps = max(1, int(math.ceil((tb - ta) / s.dt - COUNT_TOLERANCE)))
-        h = (tb - ta) / steps
-        t = ta
-        for i in range(1, steps + 1):
-            k1 = rhs(t, y)
-            k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
-            k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
-            k4 = rhs(t + h, y + h * k3)
-            y_new = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-            t_new = tb if i == steps else ta + i * h  # no accumulated rounding: the grid is exact
-            reason = diverging(y_new)
-            if reason:
-                return y_new, j, reason, t_new
-            f1 = None
-            while j < t_out.size and t_out[j] <= t_new + TIME_TOLERANCE:
-                # cubic Hermite interpolation between the step ends
-                th = (t_out[j] - t) / h
-                f1 = rhs(t_new, y_new) if f1 is None else f1
-                Y[j] = ((1 + 2 * th) * (1 - th) ** 2 * y + th * (1 - th) ** 2 * h * k1
-                        + th * th * (3 - 2 * th) * y_new + th * th * (th - 1) * h * f1)
-                j += 1
-            t, y = t_new, y_new
-        return y, j, "", None
+    if s.integrator in FIXED_STEP:
+        return _fixed_steps(loop, ta, tb, y, s, t_out, Y, j)
     options = {}
     if s.integrator in _WITH_JACOBIAN and s.jacobian:
         options["jac"] = loop.jacobian
@@ -427,3 +418,34 @@ def _integrate(loop: _Loop, ta, tb, y, s: SimulationSettings, t_out, Y, j):
     if solver.status == "failed":
         return solver.y, j, "integrator failed", solver.t
     return solver.y, j, "", None
+
+
+def _fixed_steps(loop: _Loop, ta, tb, y, s: SimulationSettings, t_out, Y, j):
+    """``rk4`` or ``etd2`` from ta to tb in equal steps of at most ``dt``; outputs by cubic Hermite
+    interpolation between the step ends (F at each end is also the next step's first stage)."""
+    rhs, diverging = loop.rhs, loop.diverging
+    if s.integrator == "rk4":
+        stepper = RK4(rhs)
+    else:
+        if loop.stepper is None:
+            loop.stepper = ETD2(rhs, loop.jacobian, s.jacobian_every)
+        stepper = loop.stepper
+        if loop.held_tau is not None:
+            stepper.refresh()  # a new held torque: J at the new operating point
+    steps = max(1, int(math.ceil((tb - ta) / s.dt - COUNT_TOLERANCE)))
+    h = (tb - ta) / steps
+    t, f = ta, rhs(ta, y)
+    for i in range(1, steps + 1):
+        y_new = stepper.step(t, y, f, h)
+        t_new = tb if i == steps else ta + i * h  # no accumulated rounding: the grid is exact
+        reason = diverging(y_new)
+        if reason:
+            return y_new, j, reason, t_new
+        f_new = rhs(t_new, y_new)
+        while j < t_out.size and t_out[j] <= t_new + TIME_TOLERANCE:
+            th = (t_out[j] - t) / h
+            Y[j] = ((1 + 2 * th) * (1 - th) ** 2 * y + th * (1 - th) ** 2 * h * f
+                    + th * th * (3 - 2 * th) * y_new + th * th * (th - 1) * h * f_new)
+            j += 1
+        t, y, f = t_new, y_new, f_new
+    return y, j, "", None
