@@ -12,7 +12,8 @@ Sections (all printed as tables; ``--json`` prints one JSON object instead):
   next to ``python -c "import umsctl.cli"`` alone. Goal: < 2 s.
 * ``table1``: the ``table1`` plant with N modes (default 1, 2, 4; ``--full`` adds 8), LQR and
   backstepping, 5 s: ``auto`` against plain ``lsoda``, real-time factor, evaluations and the
-  final-state difference against a 100x tighter run. Goals: N = 8 at least real time, N = 4
+  final-state difference against a 100x tighter run; and the fixed-step ``etd2`` at h = 1 ms
+  beside it, with both errors against the tight run. Goals: N = 8 at least real time, N = 4
   at least 10x.
 * ``batch``: paper LQR runs from random initial tilts through :class:`~umsctl.simulation.batch.Batch`
   on 1 and 2 processes, against a loop of ``run_controller`` (which rebuilds plant and
@@ -54,6 +55,8 @@ LSODA_REFERENCE_MODES = 4
 #: The Pendubot comparison measures errors on this grid (s).
 SAMPLE_EVERY = 0.1
 SECTIONS = ("paper", "compare", "table1", "batch", "pendubot")
+#: Step of the fixed-step exponential integrator in the table1 section (s).
+ETD2_STEP = 1e-3
 
 
 def _goal(value: float, target: float, larger_is_better: bool = True) -> str:
@@ -144,11 +147,21 @@ def bench_table1(modes: list[int]) -> list[dict]:
             r = auto.result
             tight = run_controller(_with(scenario, rtol=scenario.settings.rtol / 100,
                                          atol=scenario.settings.atol / 100), spec, plant).result
-            x, xt = np.concatenate([r.q[-1], r.v[-1]]), np.concatenate([tight.q[-1], tight.v[-1]])
+            if tight.diverged and not r.diverged and tight.settings.integrator != "lsoda":
+                # Radau at rtol 1e-10 can stop with a collapsed step where the law's rounding noise
+                # exceeds the tolerance (table1 N = 4 backstepping at 1.44 s); LSODA completes
+                print(f"  ... the tight {tight.settings.integrator} reference stopped at {tight.t[-1]:.3f} s "
+                      f"({tight.reason}); LSODA instead", file=sys.stderr)
+                tight = run_controller(_with(scenario, integrator="lsoda", rtol=scenario.settings.rtol / 100,
+                                             atol=scenario.settings.atol / 100), spec, plant).result
+            fixed = run_controller(_with(scenario, integrator="etd2", dt=ETD2_STEP), spec, plant).result
             row = {"N": n_modes, "controller": spec.label, "integrator": r.settings.integrator,
                    "wall_s": r.wall_time, "x_real_time": float(r.t[-1]) / r.wall_time,
-                   "evaluations": r.n_evaluations, "final_state_error": float(np.max(np.abs(x - xt))),
-                   "design_s": design}
+                   "evaluations": r.n_evaluations, "final_state_error": _final_error(r, tight),
+                   "rigid_error": _rigid_error(r, tight), "design_s": design,
+                   "etd2_wall_s": fixed.wall_time, "etd2_x_real_time": float(fixed.t[-1]) / fixed.wall_time,
+                   "etd2_final_state_error": _final_error(fixed, tight), "etd2_rigid_error": _rigid_error(fixed, tight),
+                   "etd2_diverged": fixed.diverged}
             if r.settings.integrator != "lsoda" and n_modes <= LSODA_REFERENCE_MODES:
                 ref = run_controller(_with(scenario, integrator="lsoda"), spec, plant).result
                 row["lsoda_wall_s"] = ref.wall_time
@@ -156,6 +169,25 @@ def bench_table1(modes: list[int]) -> list[dict]:
             rows.append(row)
             print(f"  ... N = {n_modes} {spec.label}: {r.wall_time:.2f} s", file=sys.stderr, flush=True)
     return rows
+
+
+def _final_error(run, reference) -> float:
+    """Largest difference of the final (q, v), in the plant's units (inf: the run diverged; nan:
+    the reference stopped early)."""
+    if reference.diverged:
+        return float("nan")
+    if run.diverged:
+        return float("inf")
+    return float(np.max(np.abs(np.concatenate([run.q[-1] - reference.q[-1], run.v[-1] - reference.v[-1]]))))
+
+
+def _rigid_error(run, reference) -> float:
+    """Largest difference of the two rigid angles over the run, relative to their largest value."""
+    if reference.diverged:
+        return float("nan")
+    if run.diverged:
+        return float("inf")
+    return float(np.max(np.abs(run.q[:, :2] - reference.q[:, :2])) / np.max(np.abs(reference.q[:, :2])))
 
 
 def print_table1(rows: list[dict]) -> None:
@@ -168,6 +200,14 @@ def print_table1(rows: list[dict]) -> None:
         print(f"{r['N']:>3} {r['controller']:<14}{r['integrator']:>7}{r['wall_s']:>10.2f}{r['x_real_time']:>8.1f}"
               f"{r['evaluations']:>9d}{r['final_state_error']:>15.2e}{r['design_s']:>11.2f}{lsoda}"
               f"   >= {target:g}x: {_goal(r['x_real_time'], target)}")
+    print(f"\n   etd2 at h = {ETD2_STEP * 1e3:g} ms against `auto` (errors against the tight run: rigid angles"
+          " over the run, relative; final state, absolute)")
+    print(f"{'N':>3} {'controller':<14}{'auto x RT':>10}{'rigid err':>11}{'final err':>11}   |"
+          f"{'etd2 x RT':>10}{'rigid err':>11}{'final err':>11}")
+    for r in rows:
+        print(f"{r['N']:>3} {r['controller']:<14}{r['x_real_time']:>10.1f}{r['rigid_error']:>11.1e}"
+              f"{r['final_state_error']:>11.1e}   |{r['etd2_x_real_time']:>10.1f}{r['etd2_rigid_error']:>11.1e}"
+              f"{r['etd2_final_state_error']:>11.1e}{'  (diverged)' if r['etd2_diverged'] else ''}")
 
 
 def bench_batch(runs: int) -> dict:

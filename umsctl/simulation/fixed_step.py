@@ -30,6 +30,7 @@ Jacobian and one exponential of a (3N x 3N) matrix.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -106,8 +107,21 @@ class ETD2:
         self._L = None
 
 
+@functools.cache
+def _blas_threads():
+    """threadpoolctl's view of the loaded BLAS libraries, scanned once (1.4 ms a scan; 20 us a limit)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 def phi_functions(Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(e^Z, phi_1(Z), phi_2(Z)) of a square matrix Z, from the exponential of [[Z, I, 0], [0, 0, I], [0, 0, 0]]."""
+    """(e^Z, phi_1(Z), phi_2(Z)) of a square matrix Z, from the exponential of [[Z, I, 0], [0, 0, I], [0, 0, 0]].
+
+    The exponential runs on one BLAS thread: at these sizes (3N <= a few hundred) OpenBLAS's
+    threads only add synchronisation, and on a busy machine they made one exponential of a
+    12 x 12 matrix take 14 ms instead of 0.06 ms (a cart-pole run: 0.80 s of CPU against 0.28 s).
+    """
     from scipy.linalg import expm
 
     n = Z.shape[0]
@@ -115,5 +129,6 @@ def phi_functions(Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     big[:n, :n] = Z
     big[:n, n:2 * n] = np.eye(n)
     big[n:2 * n, 2 * n:] = np.eye(n)
-    X = expm(big)
+    with _blas_threads().limit(limits=1, user_api="blas"):
+        X = expm(big)
     return X[:n, :n], X[:n, n:2 * n], X[:n, 2 * n:]
