@@ -135,19 +135,22 @@ def _table1(n_modes: int):
                       ControllerSpec("backstepping", "backstepping", {}, "paper")]
 
 
-def bench_table1(modes: list[int]) -> list[dict]:
+def bench_table1(modes: list[int], controllers: list[str] | None = None) -> list[dict]:
     rows = []
     for n_modes in modes:
         scenario, specs = _table1(n_modes)
         plant = build_plant(scenario.plant)
         for spec in specs:
+            if controllers and spec.label not in controllers:
+                continue
             start = time.perf_counter()
             auto = run_controller(scenario, spec, plant)
             design = time.perf_counter() - start - auto.result.wall_time
             r = auto.result
             tight = run_controller(_with(scenario, rtol=scenario.settings.rtol / 100,
                                          atol=scenario.settings.atol / 100), spec, plant).result
-            if tight.diverged and not r.diverged and tight.settings.integrator != "lsoda":
+            if (tight.diverged and not r.diverged and tight.settings.integrator != "lsoda"
+                    and n_modes <= LSODA_REFERENCE_MODES):
                 # Radau at rtol 1e-10 can stop with a collapsed step where the law's rounding noise
                 # exceeds the tolerance (table1 N = 4 backstepping at 1.44 s); LSODA completes
                 print(f"  ... the tight {tight.settings.integrator} reference stopped at {tight.t[-1]:.3f} s "
@@ -167,7 +170,9 @@ def bench_table1(modes: list[int]) -> list[dict]:
                 row["lsoda_wall_s"] = ref.wall_time
                 row["lsoda_simulated_s"] = float(ref.t[-1])
             rows.append(row)
-            print(f"  ... N = {n_modes} {spec.label}: {r.wall_time:.2f} s", file=sys.stderr, flush=True)
+            print(f"  ... N = {n_modes} {spec.label}: {r.settings.integrator} {r.wall_time:.2f} s "
+                  f"(rigid error {row['rigid_error']:.1e}); etd2 {fixed.wall_time:.2f} s "
+                  f"(rigid error {row['etd2_rigid_error']:.1e})", file=sys.stderr, flush=True)
     return rows
 
 
@@ -350,13 +355,17 @@ def main() -> int:
     parser.add_argument("--full", action="store_true", help="table1 with N = 8 too, 1000 batch runs")
     parser.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated from {', '.join(SECTIONS)}")
     parser.add_argument("--batch-runs", type=int, help="runs of the batch section (default 40, --full 1000)")
+    parser.add_argument("--modes", help="table1: comma-separated N (default 1,2,4; --full 1,2,4,8)")
+    parser.add_argument("--controllers", help="table1: comma-separated labels (default LQR,backstepping)")
     args = parser.parse_args()
     sections = [s.strip() for s in args.sections.split(",") if s.strip()]
     unknown = set(sections) - set(SECTIONS)
     if unknown:
         parser.error(f"unknown sections {sorted(unknown)}")
     runs = {"paper": bench_paper, "compare": bench_compare, "pendubot": bench_pendubot,
-            "table1": lambda: bench_table1([1, 2, 4, 8] if args.full else [1, 2, 4]),
+            "table1": lambda: bench_table1([int(n) for n in args.modes.split(",")] if args.modes else
+                                           [1, 2, 4, 8] if args.full else [1, 2, 4],
+                                           args.controllers.split(",") if args.controllers else None),
             "batch": lambda: bench_batch(args.batch_runs or (1000 if args.full else 40))}
     out = {}
     for name in sections:   # in the order asked for; each table printed as soon as measured
