@@ -36,16 +36,25 @@ _HEAD = 4  # n_inputs, n_springs, n_layers, nr
 _PER_LAYER = 9  # ints per layer
 
 
-def _jit(function):
+def _jit(function=None, *, inline: bool = False):
     """``numba.njit(cache=True)``, or without the cache when numba finds no writable cache
-    directory ("cannot cache function ...: no locator available", a RuntimeError)."""
+    directory ("cannot cache function ...: no locator available", a RuntimeError).
+
+    ``inline=True`` (``@_jit(inline=True)``) also inlines the function into its compiled callers
+    (numba's ``inline="always"``): numba then prunes the reference counting of the arrays passed
+    down, which otherwise costs two atomic calls per array argument and call (of the 0.86 us of
+    one compiled closed-loop evaluation, about half). Called from Python it is an ordinary
+    compiled function."""
+    if function is None:
+        return lambda f: _jit(f, inline=inline)
+    options = {"inline": "always"} if inline else {}
     try:
-        return numba.njit(cache=True)(function)
+        return numba.njit(cache=True, **options)(function)
     except RuntimeError:
-        return numba.njit(function)
+        return numba.njit(**options)(function)
 
 
-@_jit
+@_jit(inline=True)
 def dissipation(v, damping, friction, velocity_scale):
     r"""Dissipative force of one joint on the left-hand side (in h) and its velocity derivative.
 
@@ -71,6 +80,8 @@ def dissipation(v, damping, friction, velocity_scale):
     slope : float
         df/dv, N m s/rad or N s/m.
     """
+    if friction == 0.0:   # the same values (F tanh = +-0 adds nothing), without the tanh
+        return damping * v + 0.0, damping + 0.0
     t = math.tanh(v / velocity_scale)
     return damping * v + friction * t, damping + friction / velocity_scale * (1.0 - t * t)
 
@@ -84,7 +95,8 @@ def joint_dissipation(v, damping, friction, velocity_scale, force_out, slope_out
 
 def pack(nr: int, inputs, springs, base_armature: np.ndarray, layers, damping: np.ndarray,
          friction: np.ndarray, velocity_scale: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """Flat (ints, floats) for the kernels and the scratch length (sum of N + 1 over layers).
+    """Flat (ints, floats) for the kernels and the scratch length (sum of 4 N + 4 over layers:
+    each layer's :math:`-E h_\\delta` (N + 1), then its products R delta (3 N + 3)).
 
     Parameters
     ----------
@@ -121,11 +133,11 @@ def pack(nr: int, inputs, springs, base_armature: np.ndarray, layers, damping: n
         c_off = len(floats)
         floats += list(np.ascontiguousarray(-np.vstack([layer.Md_inv_c, layer.Md_inv]) @ layer.Cd).ravel())
         per_layer += [layer.it, layer.sd.start, N, head, r_off, e_off, m_off, scratch, c_off]
-        scratch += N + 1
+        scratch += 4 * N + 4
     return np.array(ints + per_layer, dtype=np.int64), np.array(floats, dtype=float), scratch
 
 
-@_jit
+@_jit(inline=True)
 def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
     """Rigid forces ``B_r tau - K_s(q - q0) - f_dissipation(v)`` plus each layer's Schur
     complement into ``f_out`` (nr,), the armature with each layer's extra inertia into
@@ -151,33 +163,34 @@ def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
         it, d0, N, head = ints[o], ints[o + 1], ints[o + 2], ints[o + 3]
         r_off, e_off, s_off, c_off = ints[o + 4], ints[o + 5], ints[o + 7], ints[o + 8]
         rows = 3 * N + 3
-        y = np.empty(rows)
+        y = s_off + N + 1   # R delta into scratch[y:y + rows] (no allocation per call)
         for r in range(rows):
             acc = 0.0
             for k in range(N):
                 acc += floats[r_off + r * N + k] * q[d0 + k]
-            y[r] = acc
+            scratch[y + r] = acc
         w = v[it]
         h_theta = 0.0
         dWd = 0.0
         for k in range(N):
-            h_theta += y[k] * v[d0 + k]
-            dWd += y[k] * q[d0 + k]
+            h_theta += scratch[y + k] * v[d0 + k]
+            dWd += scratch[y + k] * q[d0 + k]
         h_theta *= 2.0 * w
         gx, gy = floats[head + 1], floats[head + 2]
         st, ct = math.sin(q[it]), math.cos(q[it])
-        h_theta += (gx * ct + gy * st) * y[N]            # -a'(theta) s^T delta
+        h_theta += (gx * ct + gy * st) * scratch[y + N]  # -a'(theta) s^T delta
         a = -gx * st + gy * ct                           # a(theta)
         for k in range(N + 1):
             damp = 0.0                                   # -E C_delta delta_dot
             for j in range(N):
                 damp += floats[c_off + k * N + j] * v[d0 + j]
-            scratch[s_off + k] = y[N + 1 + k] - w * w * y[2 * N + 2 + k] + a * floats[e_off + k] + damp
+            scratch[s_off + k] = (scratch[y + N + 1 + k] - w * w * scratch[y + 2 * N + 2 + k]
+                                  + a * floats[e_off + k] + damp)
         armature_out[it] += dWd - floats[head]
         f_out[it] += -scratch[s_off] - h_theta
 
 
-@_jit
+@_jit(inline=True)
 def finish(a_rigid, ints, floats, scratch, a_out):
     """Full accelerations: the rigid ones, then each layer's
     :math:`\\ddot\\delta = -M_\\delta^{-1}h_\\delta - M_\\delta^{-1}c\\,\\ddot\\theta`."""

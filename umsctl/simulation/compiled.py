@@ -117,7 +117,7 @@ def compiled_loop(plant, controller, settings) -> CompiledLoop | None:
     return CompiledLoop(plant._ints, plant._floats, n_scratch, rigid, law, np.asarray(gains, dtype=float))
 
 
-@_kernels._jit
+@_kernels._jit(inline=True)
 def _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a_out):
     """Accelerations into a_out (n,): the kernels with the rigid joints in closed form."""
     _kernels.prepare(q, v, tau, ints, floats, f, arm, scratch)
@@ -126,9 +126,10 @@ def _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a_out):
     _kernels.finish(a_rigid, ints, floats, scratch, a_out)
 
 
-@_kernels._jit
-def _law(q, v, limit, law, gains, ints, floats, rigid, work, tau):
-    """Saturated torque into tau (1,); work holds the plant's buffers."""
+@_kernels._jit(inline=True)
+def _law(q, v, limit, law, gains, ints, floats, rigid, f, arm, scratch, a_rigid, a0, a1, tau):
+    """Saturated torque into tau (1,); f, arm, scratch, a_rigid are the kernels' buffers, and the
+    SMC leaves a(tau = 0) in a0 and a(tau = 1) in a1."""
     n = q.size
     if law == 0:
         u = gains[0]
@@ -136,8 +137,6 @@ def _law(q, v, limit, law, gains, ints, floats, rigid, work, tau):
             u -= gains[1 + n + i] * (q[i] - gains[1 + i]) + gains[1 + 2 * n + i] * v[i]
     else:
         eta, mu = gains[0], gains[1]
-        f, arm, scratch, a_rigid = work[0], work[1], work[2], work[3]
-        a0, a1 = work[4], work[5]
         tau[0] = 0.0
         _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a0)
         tau[0] = 1.0
@@ -155,25 +154,25 @@ def _law(q, v, limit, law, gains, ints, floats, rigid, work, tau):
     tau[0] = min(limit, max(-limit, u))
 
 
-@_kernels._jit
-def _rhs(t, y, limit, law, gains, ints, floats, rigid, work, tau, dy):
-    n = y.size // 2
-    q, v = y[:n], y[n:]
-    _law(q, v, limit, law, gains, ints, floats, rigid, work, tau)
+@_kernels._jit(inline=True)
+def _rhs(q, v, out, row, limit, law, gains, ints, floats, rigid, f, arm, scratch, a_rigid, a0, a1, tau):
+    """(q_dot, q_ddot) into out[row] (2n,). The state comes as views q, v made once per run:
+    views made per call (and arrays taken from a tuple) cost reference counting at every
+    evaluation."""
+    n = q.size
+    _law(q, v, limit, law, gains, ints, floats, rigid, f, arm, scratch, a_rigid, a0, a1, tau)
     if law == 0:
-        a = work[6]
-        _accel(q, v, tau, ints, floats, rigid, work[0], work[1], work[2], work[3], a)
+        _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a0)
         for i in range(n):
-            dy[n + i] = a[i]
+            out[row, n + i] = a0[i]
     else:   # the SMC law computed a(0) and a(1); the accelerations are affine in tau
-        a0, a1 = work[4], work[5]
         for i in range(n):
-            dy[n + i] = a0[i] + tau[0] * (a1[i] - a0[i])
+            out[row, n + i] = a0[i] + tau[0] * (a1[i] - a0[i])
     for i in range(n):
-        dy[i] = v[i]
+        out[row, i] = v[i]
 
 
-@_kernels._jit
+@_kernels._jit(inline=True)
 def _rms(x):
     acc = 0.0
     for i in range(x.size):
@@ -188,12 +187,17 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
 
     status: 0 finished, 1 diverged (non-finite), 2 diverged (norm), 3 step collapsed, 4 too small step."""
     N = y0.size
+    n = N // 2
     tau = np.zeros(1)
-    K = np.empty((7, N))
+    f_r, arm, scratch, a_rigid, a0, a1 = work[0], work[1], work[2], work[3], work[4], work[5]
+    K = np.empty((7, N))   # the stages; K[0] is f(t, y) and K[6] f(t_new, y_new)
     y = y0.copy()
-    f = np.empty(N)
+    ys = np.empty(N)
+    y_new = np.empty(N)
+    yq, yv, sq, sv, nq, nv = y[:n], y[n:], ys[:n], ys[n:], y_new[:n], y_new[n:]
+    f = K[0]
     evals = 0
-    _rhs(0.0, y, limit, law, gains, ints, floats, rigid, work, tau, f)
+    _rhs(yq, yv, K, 0, limit, law, gains, ints, floats, rigid, f_r, arm, scratch, a_rigid, a0, a1, tau)
     evals += 1
     # select_initial_step (order 4)
     scale = np.empty(N)
@@ -208,11 +212,10 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
     d1 = _rms(tmp)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, t_final)
-    y1 = np.empty(N)
     for i in range(N):
-        y1[i] = y[i] + h0 * f[i]
-    f1 = np.empty(N)
-    _rhs(h0, y1, limit, law, gains, ints, floats, rigid, work, tau, f1)
+        y_new[i] = y[i] + h0 * f[i]
+    _rhs(nq, nv, K, 1, limit, law, gains, ints, floats, rigid, f_r, arm, scratch, a_rigid, a0, a1, tau)
+    f1 = K[1]
     evals += 1
     for i in range(N):
         tmp[i] = (f1[i] - f[i]) / scale[i]
@@ -228,9 +231,6 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
     j = 1
     t = 0.0
     largest = 0.0
-    ys = np.empty(N)
-    y_new = np.empty(N)
-    f_new = np.empty(N)
     err = np.empty(N)
     Q = np.empty((N, 4))
     while t < t_final:
@@ -249,25 +249,21 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
                 t_new = t_final
             h = t_new - t
             h_abs = abs(h)
-            for i in range(N):
-                K[0, i] = f[i]
             for s in range(1, 6):
                 for i in range(N):
                     acc = 0.0
                     for r in range(s):
                         acc += K[r, i] * A[s, r]
                     ys[i] = y[i] + acc * h
-                _rhs(t + C[s] * h, ys, limit, law, gains, ints, floats, rigid, work, tau, K[s])
+                _rhs(sq, sv, K, s, limit, law, gains, ints, floats, rigid, f_r, arm, scratch, a_rigid, a0, a1, tau)
                 evals += 1
             for i in range(N):
                 acc = 0.0
                 for r in range(6):
                     acc += K[r, i] * B[r]
                 y_new[i] = y[i] + h * acc
-            _rhs(t + h, y_new, limit, law, gains, ints, floats, rigid, work, tau, f_new)
+            _rhs(nq, nv, K, 6, limit, law, gains, ints, floats, rigid, f_r, arm, scratch, a_rigid, a0, a1, tau)
             evals += 1
-            for i in range(N):
-                K[6, i] = f_new[i]
             for i in range(N):
                 acc = 0.0
                 for r in range(7):
@@ -319,7 +315,7 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
         t = t_new
         for i in range(N):
             y[i] = y_new[i]
-            f[i] = f_new[i]
+            K[0, i] = K[6, i]
     return j, evals, 0, t
 
 
@@ -328,7 +324,8 @@ def _torques(Y, filled, limit, law, gains, ints, floats, rigid, work, TAU):
     n = Y.shape[1] // 2
     tau = np.zeros(1)
     for k in range(filled):
-        _law(Y[k, :n], Y[k, n:], limit, law, gains, ints, floats, rigid, work, tau)
+        _law(Y[k, :n], Y[k, n:], limit, law, gains, ints, floats, rigid, work[0], work[1], work[2], work[3],
+             work[4], work[5], tau)
         TAU[k, 0] = tau[0]
 
 
@@ -365,9 +362,8 @@ def run(loop: CompiledLoop, y0: np.ndarray, settings, t_out: np.ndarray):
     n = N // 2
     nr = loop.rigid.shape[1]
     # scratch buffers of the kernels (f, armature, layer scratch, rigid accelerations) and the
-    # accelerations a(tau = 0), a(tau = 1), a(tau)
-    work_tuple = (np.zeros(nr), np.zeros(nr), np.zeros(loop.n_scratch), np.zeros(nr),
-                  np.zeros(n), np.zeros(n), np.zeros(n))
+    # accelerations a(tau = 0) (or a(tau)) and a(tau = 1)
+    work_tuple = (np.zeros(nr), np.zeros(nr), np.zeros(loop.n_scratch), np.zeros(nr), np.zeros(n), np.zeros(n))
     Y = np.full((t_out.size, N), np.nan)
     TAU = np.full((t_out.size, 1), np.nan)
     limit = math.inf if s.torque_limit is None else float(s.torque_limit)
