@@ -138,6 +138,14 @@ def pack(nr: int, inputs, springs, base_armature: np.ndarray, layers, damping: n
 
 
 @_jit(inline=True)
+def add_inputs(tau, ints, f_out):
+    """The inputs' forces ``B_r tau`` added to the rigid forces f_out (nr,)."""
+    n_in = ints[0]
+    for c in range(n_in):
+        f_out[ints[_HEAD + c]] += tau[ints[_HEAD + n_in + c]]
+
+
+@_jit(inline=True)
 def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
     """Rigid forces ``B_r tau - K_s(q - q0) - f_dissipation(v)`` plus each layer's Schur
     complement into ``f_out`` (nr,), the armature with each layer's extra inertia into
@@ -155,8 +163,7 @@ def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
         f_out[i] -= x
         if j >= 0:
             f_out[j] += x
-    for c in range(n_in):
-        f_out[ints[p + c]] += tau[ints[p + n_in + c]]
+    add_inputs(tau, ints, f_out)
     base = p + 2 * n_in + 2 * n_sp
     for L in range(n_lay):
         o = base + _PER_LAYER * L
@@ -177,9 +184,11 @@ def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
             dWd += scratch[y + k] * q[d0 + k]
         h_theta *= 2.0 * w
         gx, gy = floats[head + 1], floats[head + 2]
-        st, ct = math.sin(q[it]), math.cos(q[it])
-        h_theta += (gx * ct + gy * st) * scratch[y + N]  # -a'(theta) s^T delta
-        a = -gx * st + gy * ct                           # a(theta)
+        a = 0.0                                          # a(theta)
+        if gx != 0.0 or gy != 0.0:   # gravity in the plane of the link (else these add zeros)
+            st, ct = math.sin(q[it]), math.cos(q[it])
+            h_theta += (gx * ct + gy * st) * scratch[y + N]  # -a'(theta) s^T delta
+            a = -gx * st + gy * ct
         for k in range(N + 1):
             damp = 0.0                                   # -E C_delta delta_dot
             for j in range(N):

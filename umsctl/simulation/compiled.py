@@ -118,11 +118,20 @@ def compiled_loop(plant, controller, settings) -> CompiledLoop | None:
 
 
 @_kernels._jit(inline=True)
+def _rigid(q, f, arm, rigid, a_rigid):
+    """The rigid accelerations into a_rigid (nr,) from the forces f and armature of prepare."""
+    for i in range(f.size):
+        g = 0.0   # the gravity torque (none in the horizontal plane: no trigonometry)
+        if rigid[1, i] != 0.0 or rigid[2, i] != 0.0:
+            g = rigid[1, i] * math.cos(q[i]) + rigid[2, i] * math.sin(q[i])
+        a_rigid[i] = (f[i] - g) / (rigid[0, i] + arm[i])
+
+
+@_kernels._jit(inline=True)
 def _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a_out):
     """Accelerations into a_out (n,): the kernels with the rigid joints in closed form."""
     _kernels.prepare(q, v, tau, ints, floats, f, arm, scratch)
-    for i in range(f.size):
-        a_rigid[i] = (f[i] - (rigid[1, i] * math.cos(q[i]) + rigid[2, i] * math.sin(q[i]))) / (rigid[0, i] + arm[i])
+    _rigid(q, f, arm, rigid, a_rigid)
     _kernels.finish(a_rigid, ints, floats, scratch, a_out)
 
 
@@ -139,8 +148,12 @@ def _law(q, v, limit, law, gains, ints, floats, rigid, f, arm, scratch, a_rigid,
         eta, mu = gains[0], gains[1]
         tau[0] = 0.0
         _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a0)
+        # a(1) from the same prepare: only the input's force changes (M, h and the layers'
+        # terms do not depend on tau), so f += B 1, then the rigid solve and finish again
         tau[0] = 1.0
-        _accel(q, v, tau, ints, floats, rigid, f, arm, scratch, a_rigid, a1)
+        _kernels.add_inputs(tau, ints, f)
+        _rigid(q, f, arm, rigid, a_rigid)
+        _kernels.finish(a_rigid, ints, floats, scratch, a1)
         s = 0.0
         cF = 0.0
         cg = 0.0
