@@ -15,7 +15,7 @@ All constants travel in two flat arrays (few arguments keep numba's dispatch che
 ``ints``
     ``[n_inputs, n_springs, n_layers, nr, input rows..., input cols..., spring i..., spring j...,
     then per layer: it, d0, N, offset of R, offset of E_s, offset of Md_inv_c, offset of scratch,
-    offset of -E C_delta]``
+    offset of -E C_delta (-1 where the layer has no modal damping)]``
 ``floats``
     ``[spring k..., spring rest..., base armature (nr)..., joint damping (nr)..., joint
     friction (nr)..., friction velocity scale, then per layer: c^T Md^-1 c, gx, gy,
@@ -131,7 +131,10 @@ def pack(nr: int, inputs, springs, base_armature: np.ndarray, layers, damping: n
         m_off = len(floats)
         floats += list(layer.Md_inv_c)
         c_off = len(floats)
-        floats += list(np.ascontiguousarray(-np.vstack([layer.Md_inv_c, layer.Md_inv]) @ layer.Cd).ravel())
+        damping = np.ascontiguousarray(-np.vstack([layer.Md_inv_c, layer.Md_inv]) @ layer.Cd)
+        floats += list(damping.ravel())
+        if not np.any(damping):
+            c_off = -1   # no modal damping: prepare skips the (N + 1) x N product
         per_layer += [layer.it, layer.sd.start, N, head, r_off, e_off, m_off, scratch, c_off]
         scratch += 4 * N + 4
     return np.array(ints + per_layer, dtype=np.int64), np.array(floats, dtype=float), scratch
@@ -191,8 +194,9 @@ def prepare(q, v, tau, ints, floats, f_out, armature_out, scratch):
             a = -gx * st + gy * ct
         for k in range(N + 1):
             damp = 0.0                                   # -E C_delta delta_dot
-            for j in range(N):
-                damp += floats[c_off + k * N + j] * v[d0 + j]
+            if c_off >= 0:
+                for j in range(N):
+                    damp += floats[c_off + k * N + j] * v[d0 + j]
             scratch[s_off + k] = (scratch[y + N + 1 + k] - w * w * scratch[y + 2 * N + 2 + k]
                                   + a * floats[e_off + k] + damp)
         armature_out[it] += dWd - floats[head]
