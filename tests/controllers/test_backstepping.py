@@ -61,18 +61,18 @@ def two_input():
     return base, TransformedPlant(base, tip.T, tip.names)
 
 
-def sflfjm_tracking():
+def sflfjm_tracking(T=1.0):
     tip = tip_coordinates(sflfjm())
     ref = Sines(tip.names, Q_D, [0.2, 0.05, 1e-3, -1e-4], [3.0, 2.0, 5.0, 7.0])
-    return make_controller("backstepping", tip, ref, method="abscissa"), sflfjm(), np.zeros(9), 0.2
+    return make_controller("backstepping", tip, ref, method="abscissa", T=T), sflfjm(), np.zeros(9), 0.2
 
 
-def pendubot_tracking():
+def pendubot_tracking(T=1.0):
     plant = pendubot()
     ref = Sines(plant.names, [np.pi, 0.0], [0.3, 0.1], [2.0, 3.0])    # hanging down, q = 0 is upright
-    K = design_gain(UMSForm(plant), np.array([np.pi, 0.0])).K
-    c = BlockBackstepping(plant, ref, K=K, c1=5.0, c2=3.0, lam=1.0)
-    return c, plant, np.array([np.pi + 0.2, -0.1, 0.0, 0.0, 0.0]), 2.0
+    K = design_gain(UMSForm(plant), np.array([np.pi, 0.0]), T=T).K
+    c = BlockBackstepping(plant, ref, K=K, c1=5.0, c2=3.0, lam=1.0, T=T)
+    return c, plant, np.array([np.pi + 0.3, -0.1, 0.0, 0.0, 0.0]), 2.0
 
 
 def two_input_published():
@@ -82,7 +82,10 @@ def two_input_published():
 
 
 CASES = {"sflfjm q_x=q_r (decoupled)": sflfjm_tracking, "pendubot (g, D(g) != 0)": pendubot_tracking,
-         "two-input published partition": two_input_published}
+         "two-input published partition": two_input_published,
+         # the output e1 + T (e2 - g e4) with T != 1 s (reading R9), on both evaluation paths
+         "sflfjm decoupled, T = 0.2 s": lambda: sflfjm_tracking(0.2),
+         "pendubot, T = 0.3 s": lambda: pendubot_tracking(0.3)}
 
 
 def closed_loop(c, plant):
@@ -208,17 +211,49 @@ def test_closed_loop_eigenvalues_are_eq21_plus_internal_dynamics(variant):
         assert np.min(np.abs(measured - lam)) <= 1e-5 * max(1.0, abs(lam))
 
 
+def test_closed_loop_eigenvalues_with_a_time_constant_on_the_damped_pendubot():
+    """Output e1 + T e2 with T = 0.08 s on the Pendubot with its shipped joint damping (g, D(g),
+    F_v != 0): the finite-difference Jacobian's eigenvalues are Eq. 21's plus internal_dynamics(K, T),
+    here stable (T = 1 s leaves no stabilising K on this plant)."""
+    plant = load_plant("pendubot")
+    c = BlockBackstepping(plant, Regulation(np.zeros(2), plant.names), K=[[-1.18]], T=0.08, c1=5.0, c2=3.0,
+                          lam=2.0)
+    J = closed_loop_jacobian(c, plant, np.zeros(2))
+    internal = np.linalg.eigvals(internal_dynamics(c.form, np.zeros(2), c.K, c.T))
+    assert np.max(internal.real) < -3.0                        # -4.07 +- 1.04j
+    predicted = np.concatenate([np.linalg.eigvals(c.z_dynamics()), internal])
+    measured = np.linalg.eigvals(J)
+    assert predicted.size == measured.size == 5
+    for lam in predicted:
+        assert np.min(np.abs(measured - lam)) <= 1e-5 * max(1.0, abs(lam))
+    # T = 1 is the paper's output: the same matrix as the default
+    np.testing.assert_array_equal(internal_dynamics(c.form, np.zeros(2), c.K, 1.0),
+                                  internal_dynamics(c.form, np.zeros(2), c.K))
+
+
+def test_designed_time_constant_stabilises_the_damped_pendubot():
+    """design_gain over (K, T): stable internal dynamics with the margin, where T = 1 s has none."""
+    form = UMSForm(load_plant("pendubot"))
+    with pytest.raises(ParameterError, match="no K"):
+        design_gain(form, np.zeros(2), T=1.0)
+    gd = design_gain(form, np.zeros(2))
+    assert gd.abscissa < -1.0 and gd.margin >= 0.5 - 1e-9 and 0.01 <= gd.T <= 10.0
+    np.testing.assert_allclose(np.sort_complex(gd.eigenvalues),
+                               np.sort_complex(np.linalg.eigvals(internal_dynamics(form, np.zeros(2), gd.K, gd.T))),
+                               rtol=1e-9)
+
+
 def test_gain_design_reports_the_internal_eigenvalues_of_its_K():
     c = make_controller("backstepping", tip_coordinates(sflfjm()), Regulation(Q_D, tip_coordinates(sflfjm()).names),
                         method="abscissa")
     np.testing.assert_allclose(np.sort_complex(c.gain_design.eigenvalues),
-                               np.sort_complex(np.linalg.eigvals(internal_dynamics(c.form, Q_D, c.K))), rtol=1e-9)
+                               np.sort_complex(np.linalg.eigvals(internal_dynamics(c.form, Q_D, c.K, c.T))), rtol=1e-9)
     assert c.gain_design.abscissa == np.max(c.gain_design.eigenvalues.real) < 0.0
 
 
 def test_designed_gain_needs_a_negative_theta_L_entry_and_the_paper_diagonal_fails():
     form = UMSForm(tip_coordinates(sflfjm()))
-    gd = design_gain(form, Q_D)
+    gd = design_gain(form, Q_D, T=1.0)                        # the paper's output e1 + e2
     assert gd.K.shape == (1, 3) and gd.K[0, 0] < 0.0
     assert gd.abscissa < -90.0                                 # measured -96.1 1/s
     paper = np.max(np.linalg.eigvals(internal_dynamics(form, Q_D, np.array([[10.0, 0.0, 0.0]]))).real)
@@ -319,7 +354,7 @@ def test_registry_errors():
         make_controller("bs", tip, ref)
     with pytest.raises(ParameterError, match="'lambda' or as 'lam', not both"):
         make_controller("backstepping", tip, ref, lam=0.3, **{"lambda": 0.3})
-    valid = r"K, k, c1, c2, lam, external, design_point, method, margin, max_gain, probe"
+    valid = r"K, k, T, c1, c2, lam, external, design_point, method, margin, max_gain, probe"
     with pytest.raises(ParameterError, match=rf"no gain 'gain_x' \(valid: {valid}\)"):
         make_controller("backstepping", tip, ref, gain_x=1.0)
     with pytest.raises(ModelError, match="tip coordinates"):

@@ -26,9 +26,9 @@ def test_design_is_cached_on_disk_and_reused_without_a_search(tmp_path, monkeypa
     second = design_gain(form, Q_D)
     np.testing.assert_array_equal(second.K, first.K)
     np.testing.assert_array_equal(second.eigenvalues, first.eigenvalues)
-    assert second.margin == first.margin and second.abscissa == first.abscissa
-    # the cached K really is the design: its internal dynamics have the cached eigenvalues
-    ev = np.linalg.eigvals(design_module.internal_dynamics(form, Q_D, second.K))
+    assert second.margin == first.margin and second.abscissa == first.abscissa and second.T == first.T
+    # the cached (K, T) really is the design: its internal dynamics have the cached eigenvalues
+    ev = np.linalg.eigvals(design_module.internal_dynamics(form, Q_D, second.K, second.T))
     np.testing.assert_allclose(np.sort_complex(ev), np.sort_complex(second.eigenvalues), rtol=1e-12)
 
 

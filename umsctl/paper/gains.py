@@ -26,6 +26,7 @@ PAPER_GAINS: dict[str, dict] = {
     # Eq. 49: diag(Q) on Eq. 44's state and R.
     "lqr": {"Q": [1.0, 0.1, 0.5, 0.05, 100.0, 2.0, 2000.0, 20.0], "R": 0.1},
     # Section 5.4 (the single-input reading keeps c1 and lambda; c2 = 5 is the documented deviation).
-    "backstepping": {"c1": 300.0, "c2": 5.0, "lam": 0.3},
+    # T = 1 s: the paper's output e1 + e2 (reading R9 of umsctl.controllers.backstepping.law); K designed.
+    "backstepping": {"c1": 300.0, "c2": 5.0, "lam": 0.3, "T": 1.0},
     "backstepping-published": dict(PUBLISHED_BACKSTEPPING),
 }

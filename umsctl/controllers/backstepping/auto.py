@@ -113,10 +113,12 @@ def check_run(controller, start: np.ndarray, horizon: float) -> dict:
     -------
     dict
         ``passed`` (bool), ``diverged``, ``min_abs_det`` (:math:`\min|\det(I - Kb)|` along the
-        run; None if nothing was evaluated), ``rest_abs_det`` (at rest, :math:`|\det(I - Kg_0)|`), ``error_ratio``
+        run; None if nothing was evaluated), ``rest_abs_det`` (at rest, :math:`|\det(I - Kb_0)|`,
+        :func:`~.design.rest_loop_gain`), ``error_ratio``
         (:math:`|x_e(T_h)|` over the larger of :math:`|x_e(0)|` and the reference's motion
         :math:`|x_d(T_h) - x_d(0)|`; None for a diverged run).
     """
+    from umsctl.controllers.backstepping.design import rest_loop_gain
     from umsctl.simulation.simulator import SimulationSettings, simulate
 
     design = controller.design_plant
@@ -132,8 +134,8 @@ def check_run(controller, start: np.ndarray, horizon: float) -> dict:
                                   max_state_norm=bound)
     controller.reset_loop_margin()
     result = simulate(controller.plant, controller, q0, v0, settings)
-    rest = abs(float(np.linalg.det(np.eye(controller.nx) - controller.K @ controller.form.drift(
-        ref.derivatives(0.0)[0], np.zeros(design.n))[1])))
+    rest = abs(float(np.linalg.det(np.eye(controller.nx) - controller.K @ rest_loop_gain(
+        controller.form, ref.derivatives(0.0)[0], controller.T))))
     seen = controller.loop_margin_seen
     ratio = np.inf
     if not result.diverged and result.t.size:

@@ -27,16 +27,18 @@ from umsctl.ums.form import UMSForm
 REST_TOLERANCE = 1e-6
 
 
-def internal_dynamics(form: UMSForm, q_eq: np.ndarray, K: np.ndarray) -> np.ndarray:
+def internal_dynamics(form: UMSForm, q_eq: np.ndarray, K: np.ndarray, T: float = 1.0) -> np.ndarray:
     r"""Linearised internal dynamics of the closed loop at a rest point, shape (2 n_s, 2 n_s).
 
     On the invariant manifold :math:`\chi_1 = z_1 = z_2 = 0` of Eq. 21 the errors obey
     (regulation at :math:`q^\star` with :math:`f(q^\star, 0) = 0`, linearised with
     :math:`F_q = \partial f/\partial q`, :math:`F_v = \partial f/\partial\dot q`,
-    :math:`g_0 = g(q^\star)`; D(g) e_4 is second order):
+    :math:`g_0 = g(q^\star)`; D(g) e_4 is second order; T the output's time constant,
+    :math:`y = e_1 + T(e_2 - g e_4)`, T = 1 the paper's law):
 
     .. math::
-       e_3 = K(e_1 + e_2 - g_0e_4), \quad e_4 = K\,(e_2 + F_{qx}e_3 + F_{qs}e_1 + F_{vx}e_4 + F_{vs}e_2),
+       e_3 = K(e_1 + Te_2 - Tg_0e_4), \quad
+       e_4 = K\,\big(e_2 + T(F_{qx}e_3 + F_{qs}e_1 + F_{vx}e_4 + F_{vs}e_2)\big),
        \quad \dot e_1 = e_2, \quad \dot e_2 = F_q\,\delta q + F_v\,\delta\dot q + g_0\dot e_4 .
 
     The first two give :math:`(e_3, e_4) = L\,(e_1, e_2)`; the last is solved for
@@ -48,6 +50,8 @@ def internal_dynamics(form: UMSForm, q_eq: np.ndarray, K: np.ndarray) -> np.ndar
     q_eq : numpy.ndarray, shape (n,)
         Rest point in the form's coordinates.
     K : numpy.ndarray, shape (n_x, n_s)
+    T : float
+        Time constant of the output (s), positive.
 
     Raises
     ------
@@ -55,7 +59,7 @@ def internal_dynamics(form: UMSForm, q_eq: np.ndarray, K: np.ndarray) -> np.ndar
         q_eq is not a rest point of the shape dynamics
         (:math:`|f| >` :data:`REST_TOLERANCE` :math:`(1 + \max|F_q|)`, :math:`F_q` in 1/s^2).
     """
-    return _InternalLinearisation(form, q_eq).matrix(np.asarray(K, dtype=float))
+    return _InternalLinearisation(form, q_eq).matrix(np.asarray(K, dtype=float), float(T))
 
 
 class _InternalLinearisation:
@@ -77,20 +81,37 @@ class _InternalLinearisation:
                                  "are linearised at rest: give K, or a design point at rest")
         self.Fqx, self.Fqs, self.Fvx, self.Fvs = Fq[:, ix], Fq[:, is_], Fv[:, ix], Fv[:, is_]
         self.nx, self.ns = form.n_x, form.n_s
+        self._Is = np.eye(self.ns)
+        #: d b0 / dT: at rest b = g0 + T (F_vx + F_vs g0) (the damping's share of Omega_dot's u-term).
+        self.db0 = self.Fvx + self.Fvs @ self.g0
 
-    def matrix(self, K: np.ndarray) -> np.ndarray:
+    def b0(self, T: float) -> np.ndarray:
+        """b of :math:`\\dot\\Omega = a + bu` at rest, (n_s, n_x): :math:`g_0 + T(F_{vx} + F_{vs}g_0)`."""
+        return self.g0 + T * self.db0
+
+    def matrix(self, K: np.ndarray, T: float = 1.0) -> np.ndarray:
         nx, ns, g0 = self.nx, self.ns, self.g0
         if K.shape != (nx, ns):
             raise ParameterError(f"K must be {nx} x {ns}, got shape {K.shape}")
-        Ix, Is = np.eye(nx), np.eye(ns)
-        lhs = np.block([[Ix, K @ g0], [-K @ self.Fqx, Ix - K @ self.Fvx]])
-        rhs = np.block([[K, K], [K @ self.Fqs, K @ (Is + self.Fvs)]])
+        KT = T * K
+        lhs = np.zeros((2 * nx, 2 * nx))                  # [[I, KT g0], [-KT F_qx, I - KT F_vx]]
+        lhs[:nx, nx:] = KT @ g0
+        lhs[nx:, :nx] = -(KT @ self.Fqx)
+        lhs[nx:, nx:] = -(KT @ self.Fvx)
+        lhs[range(2 * nx), range(2 * nx)] += 1.0
+        rhs = np.empty((2 * nx, 2 * ns))                  # [[K, KT], [KT F_qs, K (I + T F_vs)]]
+        rhs[:nx, :ns], rhs[:nx, ns:] = K, KT
+        rhs[nx:, :ns] = KT @ self.Fqs
+        rhs[nx:, ns:] = K @ (self._Is + T * self.Fvs)
         L = np.linalg.solve(lhs, rhs)
         L3, L4 = L[:nx], L[nx:]
         N = np.hstack([self.Fqs, self.Fvs]) + self.Fqx @ L3 + self.Fvx @ L4
         N[:, ns:] += g0 @ L4[:, :ns]
-        row = np.linalg.solve(Is - g0 @ L4[:, ns:], N)
-        return np.block([[np.zeros((ns, ns)), Is], [row]])
+        row = np.linalg.solve(self._Is - g0 @ L4[:, ns:], N)
+        out = np.zeros((2 * ns, 2 * ns))
+        out[:ns, ns:] = self._Is
+        out[ns:] = row
+        return out
 
 
 @dataclass(frozen=True)
@@ -105,50 +126,74 @@ class GainDesign:
     abscissa : float
         Largest real part (1/s); negative (stable internal dynamics) by construction.
     margin : float
-        :math:`\\sigma_{min}(I - K g_0)` at the design point, at least the requested margin
-        (1 when g0 = 0).
+        :math:`\\sigma_{min}(I - K b_0)` at the design point, at least the requested margin
+        (1 when b0 = 0).
+    T : float
+        The output's time constant (s), given or designed.
     """
 
     K: np.ndarray
     eigenvalues: np.ndarray
     abscissa: float
     margin: float
+    T: float = 1.0
 
 
 #: Objective of infeasible points in :func:`design_gain`: above any feasible abscissa (1/s).
 _INFEASIBLE = 1e12
+#: Range (s) of the output time constant T searched by :func:`design_gain` when T is not given.
+T_RANGE = (0.01, 10.0)
+#: Starting values of T (s) of that search: log-spaced over :data:`T_RANGE`, half a decade apart.
+T_STARTS = tuple(float(t) for t in np.logspace(-2.0, 1.0, 7))
 
 
-def design_gain(form: UMSForm, q_eq: np.ndarray, *, starts: int = 8, seed: int = 0,
+def rest_loop_gain(form: UMSForm, q_eq: np.ndarray, T: float = 1.0) -> np.ndarray:
+    r""":math:`b_0`, the b of :math:`\dot\Omega = a + bu` at rest at q_eq, (n_s, n_x):
+    :math:`g_0 + T(F_{vx} + F_{vs}g_0)` (:math:`g_0` without damping; Eq. 20 at rest is
+    :math:`(I - Kb_0)u = \dots`)."""
+    return _InternalLinearisation(form, q_eq).b0(float(T))
+
+
+def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, starts: int = 8, seed: int = 0,
                 max_gain: float = 20.0, margin: float = 0.5) -> GainDesign:
-    r"""Choose K for stable, fast internal dynamics away from the singular set of Eq. 20.
+    r"""Choose K (and the output's time constant T unless given) for stable, fast internal
+    dynamics away from the singular set of Eq. 20.
 
-    Procedure: :math:`\min_K \max_i \operatorname{Re}\lambda_i(A_{int}(K))` (a static
-    output-feedback problem: K multiplies :math:`e_1 + e_2`, so the eigenvalues cannot be
-    placed at will) subject to :math:`|K_{ij}| \le` ``max_gain`` and
-    :math:`\sigma_{min}(I - K g_0) \ge` ``margin`` with :math:`g_0 = g(q^\star)`. At rest
-    :math:`b = g_0` in :math:`\dot\Omega = a + b u`, so the constraint keeps Eq. 20,
+    Procedure: :math:`\min_{K,T} \max_i \operatorname{Re}\lambda_i(A_{int}(K, T))` (a static
+    output-feedback problem: K multiplies :math:`e_1 + Te_2`, so the eigenvalues cannot be
+    placed at will) subject to :math:`|K_{ij}| \le` ``max_gain``, T in :data:`T_RANGE` and
+    :math:`\sigma_{min}(I - K b_0) \ge` ``margin`` with :math:`b_0 = g_0 + T(F_{vx} + F_{vs}g_0)`
+    (:func:`rest_loop_gain`; :math:`b_0 = g_0 = g(q^\star)` on an undamped plant). At rest
+    :math:`b = b_0` in :math:`\dot\Omega = a + b u`, so the constraint keeps Eq. 20,
     :math:`(I - Kb)u = \mathrm{rhs} + Ka`, solvable with that margin at the design point; without
     it the abscissa is smallest on the singular set itself (the fast internal eigenvalue goes to
-    :math:`-\infty` there), where u is unbounded. Nelder-Mead on the abscissa with a penalty above
-    every feasible value (:data:`_INFEASIBLE` plus the violation) outside the constraints, from
-    ``starts`` seeded random points in :math:`[-1, 1]`, ``starts`` in the whole box and, for one
-    external variable with :math:`g_0 \ne 0`, the two points on the line of :math:`g_0^T` with
-    :math:`1 - K g_0 = \pm(1 + \text{margin})` (both sides of the singular set); the best feasible
-    end point is kept. Deterministic for a given seed.
+    :math:`-\infty` there), where u is unbounded.
+
+    For a fixed T (given): Nelder-Mead over K on the abscissa with a penalty above every feasible
+    value (:data:`_INFEASIBLE` plus the violation) outside the constraints, from ``starts`` seeded
+    random points in :math:`[-1, 1]`, ``starts`` in the whole box and, for one external variable
+    with :math:`b_0 \ne 0`, the two points on the line of :math:`b_0^T` with
+    :math:`1 - K b_0 = \pm(1 + \text{margin})` (both sides of the singular set); the best feasible
+    end point is kept. T not given: that search at T = 1 s (the paper's law), then Nelder-Mead
+    over :math:`(K, \log_{10}T)` from each T of :data:`T_STARTS` with ``starts // 8`` random K
+    in [-1, 1], as many in the box and the two points of the line at that T; the design with the
+    smallest abscissa is kept (T = 1 unless another T is strictly better). Deterministic for a
+    given seed.
 
     Parameters
     ----------
     form : UMSForm
     q_eq : numpy.ndarray, shape (n,)
         Rest point in the form's coordinates (the regulation set point).
+    T : float, optional
+        The output's time constant (s); default designed.
     starts, seed : int
         Random starting points per box (two boxes) and the generator's seed.
     max_gain : float
         Bound on each entry of K.
     margin : float
-        Smallest admissible :math:`\sigma_{min}(I - K g_0)`, dimensionless for a rotation shape
-        variable and external variable (units of 1/g0 otherwise); irrelevant when g0 = 0.
+        Smallest admissible :math:`\sigma_{min}(I - K b_0)`, dimensionless for a rotation shape
+        variable and external variable (units of 1/b0 otherwise); irrelevant when b0 = 0.
 
     Returns
     -------
@@ -160,64 +205,96 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, starts: int = 8, seed: int =
     Raises
     ------
     ParameterError
-        No K found in the box with stable internal dynamics and the margin (the message gives
-        the best abscissa found under the constraints), or a non-positive bound or a negative
-        margin.
+        No (K, T) found in the box with stable internal dynamics and the margin (the message
+        gives the best abscissa found under the constraints), or a non-positive bound or T, or a
+        negative margin.
     """
     if not (np.isfinite(max_gain) and max_gain > 0.0) or not (np.isfinite(margin) and margin >= 0.0):
         raise ParameterError(f"design_gain needs max_gain > 0 and margin >= 0, got {max_gain!r}, {margin!r}")
+    if T is not None and not (np.isfinite(T) and T > 0.0):
+        raise ParameterError(f"design_gain needs a time constant T > 0 s, got {T!r}")
     nx, ns = form.n_x, form.n_s
     lin = _InternalLinearisation(form, q_eq)
-    g0, I = lin.g0, np.eye(nx)
-    key = (nx, ns, starts, seed, float(max_gain), float(margin)) + tuple(
-        x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, g0))
+    I = np.eye(nx)
+    key = (nx, ns, starts, seed, float(max_gain), float(margin), "designed" if T is None else float(T),
+           T_RANGE, T_STARTS) + tuple(x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, lin.g0))
     if key in _DESIGNS:
         return _DESIGNS[key]
-    disk_key = repr(key[:6]).encode() + b"".join(key[6:])
+    disk_key = repr(key[:9]).encode() + b"".join(key[9:])
     cached = cache.load("design_gain", disk_key)
     if cached is not None:
         _DESIGNS[key] = _design_from_json(cached)
         return _DESIGNS[key]
 
-    def sigma(K: np.ndarray) -> float:
-        return float(np.linalg.svd(I - K @ g0, compute_uv=False)[-1])
+    def sigma(K: np.ndarray, T: float) -> float:
+        if nx == 1:
+            return abs(1.0 - float(K[0] @ lin.b0(T)[:, 0]))
+        return float(np.linalg.svd(I - K @ lin.b0(T), compute_uv=False)[-1])
 
-    def objective(x: np.ndarray) -> float:
-        K = x.reshape(nx, ns)
-        violation = max(float(np.max(np.abs(x))) - max_gain, margin - sigma(K), 0.0)
+    def abscissa(K: np.ndarray, T: float, violation: float) -> float:
+        violation = max(violation, float(np.max(np.abs(K))) - max_gain, margin - sigma(K, T))
         if violation > 0.0:
             return _INFEASIBLE * (1.0 + violation)
         try:
-            ev = np.linalg.eigvals(lin.matrix(K))
+            ev = np.linalg.eigvals(lin.matrix(K, T))
         except np.linalg.LinAlgError:
             return _INFEASIBLE
         return float(np.max(ev.real)) if np.all(np.isfinite(ev)) else _INFEASIBLE
 
+    def line(T: float) -> list[np.ndarray]:
+        b0 = lin.b0(T)
+        bb = float(b0.ravel() @ b0.ravel())
+        if nx != 1 or bb == 0.0:
+            return []
+        return [s * b0.ravel() / bb for s in (-margin, 2.0 + margin)]   # 1 - K b0 = 1 + margin, -(1 + margin)
+
+    def search(objective, x0s, n_par):
+        best = None
+        for x0 in x0s:
+            r = minimize(objective, x0, method="Nelder-Mead",
+                         options={"maxiter": 600 * n_par, "xatol": 1e-6, "fatol": 1e-6})
+            if r.fun < _INFEASIBLE and (best is None or r.fun < best.fun):
+                best = r
+        return best
+
     rng = np.random.default_rng(seed)
+    T_fixed = 1.0 if T is None else float(T)
     x0s = list(rng.uniform(-1.0, 1.0, (starts, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (starts, nx * ns)))
-    gg = float(g0.ravel() @ g0.ravel())
-    if nx == 1 and gg > 0.0:
-        x0s += [s * g0.ravel() / gg for s in (-margin, 2.0 + margin)]   # 1 - K g0 = 1 + margin, -(1 + margin)
-    best = None
-    for x0 in x0s:
-        r = minimize(objective, x0, method="Nelder-Mead",
-                     options={"maxiter": 600 * nx * ns, "xatol": 1e-6, "fatol": 1e-6})
-        if r.fun < _INFEASIBLE and (best is None or r.fun < best.fun):
-            best = r
+    best = search(lambda x: abscissa(x.reshape(nx, ns), T_fixed, 0.0), x0s + line(T_fixed), nx * ns)
+    best_T = T_fixed
+    if T is None:
+        lo, hi = np.log10(T_RANGE[0]), np.log10(T_RANGE[1])
+
+        def joint(x: np.ndarray) -> float:
+            lt = float(x[-1])
+            return abscissa(x[:-1].reshape(nx, ns), 10.0 ** float(np.clip(lt, lo, hi)), max(lo - lt, lt - hi, 0.0))
+
+        n_rand = max(1, starts // 8)
+        x0s = []
+        for t0 in T_STARTS:
+            Ks = (list(rng.uniform(-1.0, 1.0, (n_rand, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (n_rand, nx * ns)))
+                  + line(t0))
+            x0s += [np.append(k0, np.log10(t0)) for k0 in Ks]
+        joint_best = search(joint, x0s, nx * ns + 1)
+        if joint_best is not None and (best is None or joint_best.fun < best.fun):
+            best, best_T = joint_best, 10.0 ** float(joint_best.x[-1])
+            best.x = best.x[:-1]
     if best is None or best.fun >= 0.0:
+        where = "T = " + f"{T_fixed:g} s" if T is not None else f"T in [{T_RANGE[0]:g}, {T_RANGE[1]:g}] s"
         found = ("no point satisfies the constraints" if best is None else
-                 f"the best abscissa found is {best.fun:+.4g} 1/s at K = {best.x.reshape(nx, ns).tolist()}")
-        raise ParameterError(f"no K with |K_ij| <= {max_gain:g} gives stable internal dynamics with "
-                             f"sigma_min(I - K g0) >= {margin:g} (g0 = {g0.tolist()}): {found}; give K, "
+                 f"the best abscissa found is {best.fun:+.4g} 1/s at K = {best.x.reshape(nx, ns).tolist()}, "
+                 f"T = {best_T:.4g} s")
+        raise ParameterError(f"no K with |K_ij| <= {max_gain:g} and {where} gives stable internal dynamics with "
+                             f"sigma_min(I - K b0) >= {margin:g} (g0 = {lin.g0.tolist()}): {found}; give K, "
                              "or widen max_gain or lower margin")
     K = best.x.reshape(nx, ns)
-    ev = np.linalg.eigvals(lin.matrix(K))
+    ev = np.linalg.eigvals(lin.matrix(K, best_T))
     ev = ev[np.argsort(-ev.real)]
     K.flags.writeable = False
     ev.flags.writeable = False
-    _DESIGNS[key] = GainDesign(K, ev, float(ev[0].real), sigma(K))
+    _DESIGNS[key] = GainDesign(K, ev, float(ev[0].real), sigma(K, best_T), best_T)
     cache.store("design_gain", disk_key, {"K": K.tolist(), "eig_real": ev.real.tolist(), "eig_imag": ev.imag.tolist(),
-                                          "margin": _DESIGNS[key].margin})
+                                          "margin": _DESIGNS[key].margin, "T": best_T})
     return _DESIGNS[key]
 
 
@@ -227,7 +304,7 @@ def _design_from_json(data: dict) -> GainDesign:
     ev = np.array(data["eig_real"], dtype=float) + 1j * np.array(data["eig_imag"], dtype=float)
     K.flags.writeable = False
     ev.flags.writeable = False
-    return GainDesign(K, ev, float(ev[0].real), float(data["margin"]))
+    return GainDesign(K, ev, float(ev[0].real), float(data["margin"]), float(data.get("T", 1.0)))
 
 
 #: Results of :func:`design_gain` by linearisation and options.

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from umsctl.controllers.backstepping import auto
-from umsctl.controllers.backstepping.design import design_gain, internal_dynamics
+from umsctl.controllers.backstepping.design import design_gain, internal_dynamics, rest_loop_gain
 from umsctl.controllers.backstepping.law import BlockBackstepping, diagonal_gain
 from umsctl.controllers.gains import positive_gain
 from umsctl.exceptions import ParameterError
@@ -34,7 +34,7 @@ from umsctl.ums.form import UMSForm
 ABSCISSA_GAINS = {"c1": 300.0, "c2": 5.0, "lam": 0.3}
 #: Design methods of the ``backstepping`` factory.
 METHODS = ("auto", "abscissa")
-#: Default margin of ``method = "abscissa"`` on sigma_min(I - K g0).
+#: Default margin of ``method = "abscissa"`` on sigma_min(I - K b0).
 ABSCISSA_MARGIN = 0.5
 
 
@@ -53,7 +53,7 @@ def _hold_torque(design: Plant, q: np.ndarray) -> np.ndarray:
 
 
 def make_backstepping(design: Plant, reference: Reference, *, K=None, k: float | None = None,
-                      c1: float | None = None, c2: float | None = None, lam: float | None = None,
+                      T: float | None = None, c1: float | None = None, c2: float | None = None, lam: float | None = None,
                       external: Sequence[str] | None = None, design_point: Sequence[float] | None = None,
                       method: str = "auto", margin: float | None = None, max_gain: float = 20.0,
                       probe: float = 0.1, context=None) -> BlockBackstepping:
@@ -69,6 +69,11 @@ def make_backstepping(design: Plant, reference: Reference, *, K=None, k: float |
         Gain (n_x, n_s); a scalar for one external and one shape variable. Default designed.
     k : float, optional
         Use the diagonal :math:`K_{ij} = k\\,\\delta_{ij}` instead of the design.
+    T : float, optional
+        Time constant (s) of the output :math:`e_1 + T(e_2 - ge_4)` that K multiplies (reading R9
+        of :mod:`~umsctl.controllers.backstepping.law`). Default: designed with K by
+        :func:`~umsctl.controllers.backstepping.design.design_gain`; 1 s (the paper's law) when K
+        or k is given.
     c1, c2 : float, optional
         Positive gains of Eq. 12 and 19, 1/s; default designed.
     lam : float, optional
@@ -115,25 +120,27 @@ def make_backstepping(design: Plant, reference: Reference, *, K=None, k: float |
     if point.shape != (design.n,):
         raise ParameterError(f"design_point must have {design.n} values ({', '.join(design.names)}), "
                              f"got {point.tolist()}")
-    # K candidates: (K, GainDesign or None, margin)
+    if T is not None:
+        T = positive_gain("T", T)
+    # K candidates: (K, T, GainDesign or None, margin)
     if K is not None:
-        Ks = [(gain_matrix(K, form.n_x, form.n_s), None, None)]
+        Ks = [(gain_matrix(K, form.n_x, form.n_s), 1.0 if T is None else T, None, None)]
     elif k is not None:
-        Ks = [(diagonal_gain(form.n_x, form.n_s, float(k)), None, None)]
+        Ks = [(diagonal_gain(form.n_x, form.n_s, float(k)), 1.0 if T is None else T, None, None)]
     else:
         margins = ([ABSCISSA_MARGIN if margin is None else margin] if method == "abscissa" or margin is not None
                    else list(auto.MARGINS))
         Ks, error = [], None
-        if not np.any(form.drift(point, np.zeros(design.n))[1]):
-            margins = margins[:1]                       # g0 = 0: sigma_min(I - K g0) = 1, no margin binds
+        if not (np.any(rest_loop_gain(form, point, 1.0)) or np.any(rest_loop_gain(form, point, 2.0))):
+            margins = margins[:1]                       # b0 = 0 for every T: sigma_min(I - K b0) = 1, no margin binds
         for m in margins:
             try:
-                gd = design_gain(form, point, max_gain=max_gain, margin=m)
+                gd = design_gain(form, point, T=T, max_gain=max_gain, margin=m)
             except ParameterError as exc:
                 error = exc
                 continue
-            if not any(np.array_equal(gd.K, other) for other, _, _ in Ks):
-                Ks.append((gd.K, gd, m))
+            if not any(np.array_equal(gd.K, other) and gd.T == t for other, t, _, _ in Ks):
+                Ks.append((gd.K, gd.T, gd, m))
         if not Ks:
             raise error
     # z-gain candidates: (c1, c2, lam, omega)
@@ -149,33 +156,33 @@ def make_backstepping(design: Plant, reference: Reference, *, K=None, k: float |
             designed = auto.z_gains(w)
             zs.append(tuple(float(v) if v is not None else d for v, d in zip(given.values(), designed)) + (w,))
 
-    def build(Kc, zc):
-        return BlockBackstepping(design, reference, external=external, K=Kc, c1=zc[0], c2=zc[1], lam=zc[2],
+    def build(Kc, Tc, zc):
+        return BlockBackstepping(design, reference, external=external, K=Kc, T=Tc, c1=zc[0], c2=zc[1], lam=zc[2],
                                  name="backstepping")
 
     if len(Ks) * len(zs) == 1:
-        (Kc, gd, m), zc = Ks[0], zs[0]
-        controller = build(Kc, zc)
+        (Kc, Tc, gd, m), zc = Ks[0], zs[0]
+        controller = build(Kc, Tc, zc)
         controller.gain_design = gd
         controller.design_record = {"method": method, "margin": m, "omega": zc[3], "checked": []}
         return controller
     cands = []
-    for Kc, gd, m in Ks:
+    for Kc, Tc, gd, m in Ks:
         abscissa = gd.abscissa if gd is not None else float(np.max(np.linalg.eigvals(
-            internal_dynamics(form, point, Kc)).real))
+            internal_dynamics(form, point, Kc, Tc)).real))
         for zc in zs:
-            cands.append((auto.linear_rate(abscissa, *zc[:3]), -1.0 if m is None else m, Kc, gd, zc))
+            cands.append((auto.linear_rate(abscissa, *zc[:3]), -1.0 if m is None else m, Kc, Tc, gd, zc))
     cands.sort(key=lambda c: (c[0], c[1]), reverse=True)
     start = _start_state(design, form, reference, point, probe, context)
     tried = []
-    for rate, m, Kc, gd, zc in cands:
+    for rate, m, Kc, Tc, gd, zc in cands:
         if rate <= 0.0:
             continue
-        controller = build(Kc, zc)
+        controller = build(Kc, Tc, zc)
         T_h = min(auto.check_horizon(horizon, rate), getattr(reference, "t_final", np.inf))
         verdict = auto.check_run(controller, start, T_h)
         tried.append({"margin": None if m < 0 else m, "omega": zc[3], "c1": zc[0], "c2": zc[1], "lambda": zc[2],
-                      "K": np.asarray(Kc).tolist(), "linear_rate": rate, "horizon": T_h, **verdict})
+                      "K": np.asarray(Kc).tolist(), "T": Tc, "linear_rate": rate, "horizon": T_h, **verdict})
         if verdict["passed"]:
             controller.gain_design = gd
             controller.design_record = {"method": method, "margin": None if m < 0 else m, "omega": zc[3],

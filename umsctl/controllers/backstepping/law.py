@@ -10,8 +10,8 @@ converts. With the partition :math:`q = (q_x, q_s)` of :class:`~umsctl.ums.form.
 :math:`e_4 = \dot q_x - \dot q_{xd}` (Eq. 7), :math:`u_d = \ddot q_{xd}`:
 
 .. math::
-   z_1 &= e_3 - K(e_1 + e_2 - g e_4) && \text{(Eq. 9)}\\
-   \Omega &= e_2 + f + g u_d - \ddot q_{sd} - D(g) e_4 && \text{(Eq. 10, see reading R1)}\\
+   z_1 &= e_3 - K\big(e_1 + T(e_2 - g e_4)\big) && \text{(Eq. 9 with T = 1 s, reading R9)}\\
+   \Omega &= e_2 + T\big(f + g u_d - \ddot q_{sd} - D(g) e_4\big) && \text{(Eq. 10, see readings R1, R9)}\\
    \dot\chi_1 &= z_1, \quad \alpha_1 = -c_1 z_1 - \lambda\chi_1 + K\Omega, \quad z_2 = e_4 - \alpha_1
         && \text{(Eq. 11-13)}\\
    u &= -(1 - c_1^2 + \lambda) z_1 - (c_1 + c_2) z_2 + \lambda c_1\chi_1 + u_d + K\dot\Omega
@@ -63,6 +63,16 @@ Readings chosen where the paper is wrong or ambiguous
     R7. The controller refuses a plant/partition that is not Class II or IIb
     (:func:`umsctl.ums.classify`); Assumption 3 is not required (the derivation does not use
     it; the Pendubot violates it).
+    R9. Eq. 9 adds a position :math:`e_1` to a velocity :math:`e_2 - ge_4`, which assumes a time
+    constant of 1 s (a unit-dependent choice). The law here takes the output
+    :math:`y = e_1 + T(e_2 - ge_4)` with a time constant T > 0 in s (``T = 1`` is the paper's
+    law exactly) and :math:`\Omega = \dot y`. From the terms of T = 1 (:mod:`.terms`):
+    :math:`\Omega_T = T\Omega_1 + (1 - T)e_2`, :math:`a_T = Ta_1 + (1 - T)(f - \ddot q_{sd})`,
+    :math:`b_T = Tb_1 + (1 - T)g` (since :math:`\dot e_2 = f + gu - \ddot q_{sd}`), exact for any
+    reference. T is a second design parameter of the internal dynamics (:func:`internal_dynamics`):
+    with one shape variable, K and KT are the two gains of a full state feedback on
+    :math:`(e_1, e_2)`; on the damped Pendubot T = 1 leaves no stabilising K, T near 0.1 s does
+    (docs/controllers-backstepping.md).
     R8. Theorem 2 (e -> 0) silently needs stable internal dynamics on the manifold
     :math:`\chi_1 = z_1 = z_2 = 0`; :func:`internal_dynamics` gives them (linearised) and
     :func:`design_gain` chooses K for them. The published SFLFJM configuration has none: its
@@ -77,7 +87,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from umsctl.controllers.backstepping.terms import OmegaEvaluator, solve
+from umsctl.controllers.backstepping.terms import OmegaEvaluator, OmegaTerms, solve
 from umsctl.controllers.base import Controller
 from umsctl.controllers.gains import positive_gain
 from umsctl.exceptions import ClassificationError, ParameterError
@@ -156,6 +166,9 @@ class BlockBackstepping(Controller):
         Diagonal gain used when K is not given (default 10).
     c1, c2, lam : float
         Positive gains of Eq. 12 and 19 (:math:`\\lambda` = ``lam``), 1/s or 1/s^2.
+    T : float
+        Time constant (s) of the output :math:`e_1 + T(e_2 - ge_4)` that K multiplies (reading
+        R9); 1 is the paper's law.
     allow_unrealisable : bool
         Accept a partition whose u Eq. 2 cannot realise (rank B_x < n_x), as the paper's
         SFLFJM configuration; the torque is then Eq. 2's least-squares torque.
@@ -167,6 +180,8 @@ class BlockBackstepping(Controller):
     form : UMSForm
     classification : Classification
     K : numpy.ndarray, shape (n_x, n_s)
+    T : float
+        The output's time constant, s.
     decoupled : bool
         :math:`m_{sx} \\equiv 0` for this partition (then g = D(g) = 0).
     gain_design : GainDesign or None
@@ -190,7 +205,7 @@ class BlockBackstepping(Controller):
 
     def __init__(self, plant: Plant, reference: Reference, *, external: Sequence[str | int] | None = None,
                  K=None, k: float = 10.0, c1: float = 300.0, c2: float = 0.9, lam: float = 0.3,
-                 allow_unrealisable: bool = False, name: str = "backstepping"):
+                 T: float = 1.0, allow_unrealisable: bool = False, name: str = "backstepping"):
         self.name = name
         self.design_plant = plant
         if isinstance(plant, TransformedPlant):
@@ -208,6 +223,7 @@ class BlockBackstepping(Controller):
                                       f"{np.linalg.matrix_rank(form.B_x)}; Eq. 2 would give a least-squares "
                                       "torque (pass allow_unrealisable=True to accept that)")
         self.c1, self.c2, self.lam = positive_gain("c1", c1), positive_gain("c2", c2), positive_gain("lam", lam)
+        self.T = positive_gain("T", T)
         nx, ns = form.n_x, form.n_s
         if K is None:
             kk = float(k)
@@ -221,6 +237,7 @@ class BlockBackstepping(Controller):
             raise ParameterError(f"K must be a finite {nx} x {ns} matrix (external {', '.join(form.external)}; "
                                  f"shape {', '.join(form.shape)}), got shape {K.shape}: {K.tolist()}")
         self.K = K
+        self._KT = self.T * K
         if reference.n != plant.n or (reference.names is not None and tuple(reference.names) != plant.names):
             raise ParameterError(f"the reference must be in the design coordinates ({', '.join(plant.names)}), "
                                  f"got {reference.n} values ({', '.join(reference.names or ())})")
@@ -242,12 +259,12 @@ class BlockBackstepping(Controller):
     def _linear_stage(self, q, v, qd, vd, ad, jd, xi, f, c):
         """(z1, z2, rhs + K a) when g = 0, from base (q, v), the reference, chi_1, f and c
         (:meth:`~umsctl.controllers.backstepping.terms.OmegaEvaluator.decoupled_parts`): linear in all."""
-        x, s, K = self._x, self._s, self.K
+        x, s, K, T = self._x, self._s, self.K, self.T
         qb, vb = self._design_state(q, v)
         e, ev = qb - qd, vb - vd
-        omega = ev[s] + f - ad[s]
-        a = f - ad[s] - c - jd[s]
-        z1 = e[x] - K @ (e[s] + ev[s])
+        omega = ev[s] + T * (f - ad[s])
+        a = f - ad[s] - T * (c + jd[s])
+        z1 = e[x] - K @ (e[s] + T * ev[s])
         z2 = ev[x] + self.c1 * z1 + self.lam * xi - K @ omega
         rhs = self._k1 * z1 + self._k2 * z2 + self._k3 * xi + ad[x] + K @ a
         return np.concatenate([z1, z2, rhs])
@@ -265,14 +282,26 @@ class BlockBackstepping(Controller):
             return q, v
         return self._T_inv @ q, self._T_inv @ v
 
+    def _output_terms(self, terms: OmegaTerms, ev: np.ndarray, ad: np.ndarray) -> OmegaTerms:
+        r"""The terms of the output :math:`e_1 + T(e_2 - ge_4)` from those of T = 1 (module doc, R9):
+        :math:`\Omega_T = T\Omega + (1 - T)e_2`, :math:`a_T = Ta + (1 - T)(f - \ddot q_{sd})`,
+        :math:`b_T = Tb + (1 - T)g`; the same terms when T = 1."""
+        T = self.T
+        if T == 1.0:
+            return terms
+        s = self._s
+        return terms._replace(omega=T * terms.omega + (1.0 - T) * ev[s],
+                              a=T * terms.a + (1.0 - T) * (terms.f - ad[s]), b=T * terms.b + (1.0 - T) * terms.g)
+
     def _core(self, t: float, q: np.ndarray, v: np.ndarray, xi: np.ndarray):
         qd, vd, ad, jd = self.reference.derivatives(t)
         qb, vb = self._design_state(q, v)
         e, ev = qb - qd, vb - vd
-        terms = self._terms(qb, vb, ev, ad, jd)
+        terms = self._output_terms(self._terms(qb, vb, ev, ad, jd), ev, ad)
         x, s, K = self._x, self._s, self.K
         e4 = ev[x]
-        z1 = e[x] - K @ (e[s] + ev[s] - terms.g @ e4)
+        T = self.T
+        z1 = e[x] - K @ (e[s] + ev[s] - terms.g @ e4 if T == 1.0 else e[s] + T * (ev[s] - terms.g @ e4))
         z2 = e4 + self.c1 * z1 + self.lam * xi - K @ terms.omega
         rhs = self._k1 * z1 + self._k2 * z2 + self._k3 * xi + ad[x] + K @ terms.a
         lhs = self._I - K @ terms.b
@@ -306,7 +335,7 @@ class BlockBackstepping(Controller):
         f, c, b, alpha, beta = self._terms.decoupled_parts(q, v)
         r = self._G @ np.concatenate((q, v, qd, vd, ad, jd, xi, f, c))
         nx = self.nx
-        lhs = self._I - self.K @ b
+        lhs = self._I - self._KT @ b
         self._record(lhs)
         rhs = r[2 * nx:]
         u = rhs / lhs[0, 0] if nx == 1 else solve(lhs, rhs, "I - K b (Eq. 20 solved for u)")
@@ -324,7 +353,8 @@ class BlockBackstepping(Controller):
         """:math:`\\Omega` (n_s,) at base coordinates (q, v); it does not depend on :math:`\\chi_1`."""
         qd, vd, ad, jd = self.reference.derivatives(t)
         qb, vb = self._design_state(q, v)
-        return self._terms(qb, vb, vb - vd, ad, jd).omega
+        ev = vb - vd
+        return self._output_terms(self._terms(qb, vb, ev, ad, jd), ev, ad).omega
 
     def lyapunov(self, z1: np.ndarray, z2: np.ndarray, chi: np.ndarray) -> float:
         """Eq. 22, :math:`V = \\tfrac12\\lambda|\\chi_1|^2 + \\tfrac12|z_1|^2 + \\tfrac12|z_2|^2`."""
@@ -340,13 +370,13 @@ class BlockBackstepping(Controller):
 
         q0 = self.reference.derivatives(0.0)[0]
         try:
-            internal = complex_list(np.linalg.eigvals(internal_dynamics(self.form, q0, self.K)))
+            internal = complex_list(np.linalg.eigvals(internal_dynamics(self.form, q0, self.K, self.T)))
         except (ParameterError, np.linalg.LinAlgError):
             internal = None
         g0 = self.form.drift(q0, np.zeros(self.design_plant.n))[1]
         seen = self.loop_margin_seen
         return {"type": "block backstepping", "external": list(self.form.external), "shape": list(self.form.shape),
-                "K": self.K.tolist(), "c1": self.c1, "c2": self.c2, "lambda": self.lam,
+                "K": self.K.tolist(), "T": self.T, "c1": self.c1, "c2": self.c2, "lambda": self.lam,
                 "z_eigenvalues": complex_list(np.linalg.eigvals(self.z_dynamics())),
                 "internal_eigenvalues": internal,
                 "abs_det_I_minus_K_g0": abs(float(np.linalg.det(np.eye(self.nx) - self.K @ g0))),
