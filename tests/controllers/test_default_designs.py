@@ -41,6 +41,25 @@ def test_defaults_converge_on_robots_written_from_datasheets(urdf, name):
         assert c.loop_margin_seen >= 0.1           # the check run's floor held along the real run
 
 
+@pytest.mark.slow
+def test_default_backstepping_converges_on_the_damped_pendubot():
+    """No gains, the bundled Pendubot with its shipped joint damping (sims/pendubot.toml's start):
+    T = 1 s leaves no stabilising K (design_gain raises), the designed time constant does; the
+    state error ends within 2 % of its start in 15 s, with |1 - K b| >= 0.1 along the run
+    (about 60 s: the auto design's check runs)."""
+    plant = load_plant("pendubot")
+    q_d = np.zeros(2)
+    c = make_controller("backstepping", plant, Regulation(q_d, plant.names), None, DesignContext(None, START))
+    d = c.design()
+    assert c.T != 1.0 and 0.01 <= c.T <= 10.0
+    assert max(re for re, _ in d["internal_eigenvalues"]) < 0.0
+    r = simulate(plant, c, START[0::2], START[1::2],
+                 SimulationSettings(t_final=15.0, rtol=1e-8, atol=1e-10, output_rate=20, max_state_norm=1e3))
+    err = _state_error(r, q_d)
+    assert not r.diverged and err[-1] <= 0.02 * err[0]
+    assert c.loop_margin_seen >= 0.1
+
+
 def test_z_gains_place_a_triple_pole():
     """c1, c2, lambda of z_gains give Eq. 21's z-dynamics the characteristic polynomial (s + w)^3."""
     for w in (0.8, 2.0, 17.0, 300.0):

@@ -403,9 +403,8 @@ def test_robot_scenarios_run_end_to_end(name, capsys):
     results = {r["controller"]: r for r in json.loads(out)["results"]}
     assert not results["backstepping"]["diverged"] and not results["LQR"]["diverged"]
     if name != "sflfjm_vertical":
-        if name != "pendubot":   # the damped Pendubot has no K to design (sims/pendubot.toml)
-            default = results["backstepping-default"]
-            assert not default["diverged"] and default["design"]["min_abs_det_I_minus_K_b_seen"] >= 0.1
+        default = results["backstepping-default"]   # the damped Pendubot's designs T too (sims/pendubot.toml)
+        assert not default["diverged"] and default["design"]["min_abs_det_I_minus_K_b_seen"] >= 0.1
         from umsctl.simulation.scenario import load_scenario
 
         scenario = load_scenario(SIMS / f"{name}.toml")
@@ -495,9 +494,10 @@ def test_backstepping_closed_loop_at_the_top_is_eq21_plus_the_internal_dynamics(
 
 
 def test_damping_on_the_pendubots_shape_joint_leaves_no_stabilising_k(tmp_path):
-    """Block backstepping's internal dynamics at the Pendubot's upright: without the URDF's
-    <dynamics> K = -0.7 stabilises them (docs/robots.md), with the shipped damping no K on a 0.04
-    grid over [-20, 20] does, and design_gain says so."""
+    """Block backstepping's internal dynamics at the Pendubot's upright with the paper's output
+    e1 + e2 (T = 1 s): without the URDF's <dynamics> K = -0.7 stabilises them (docs/robots.md),
+    with the shipped damping no K on a 0.04 grid over [-20, 20] does, and design_gain says so;
+    with the time constant T designed too, design_gain finds stable ones (about 0.065 s)."""
     import xml.etree.ElementTree as ET
 
     from umsctl.controllers.backstepping import design_gain, internal_dynamics
@@ -521,7 +521,9 @@ def test_damping_on_the_pendubots_shape_joint_leaves_no_stabilising_k(tmp_path):
     damped = UMSForm(plant("pendubot"))
     assert min(abscissa(damped, K) for K in np.arange(-20.0, 20.005, 0.04)) > 0
     with pytest.raises(ParameterError, match="no K with"):
-        design_gain(UMSForm(plant("pendubot")), np.zeros(2))
+        design_gain(UMSForm(plant("pendubot")), np.zeros(2), T=1.0)
+    gd = design_gain(damped, np.zeros(2))
+    assert gd.abscissa < 0.0 and 0.03 < gd.T < 0.2
 
 
 @pytest.mark.parametrize("name", ["cartpole", "furuta"])   # the damped Pendubot has no stabilising K
@@ -549,7 +551,7 @@ def test_designed_gain_keeps_its_margin_from_the_singular_gain_and_stabilises(na
         return np.concatenate([x[2:4], p.forward_dynamics(x[:2], x[2:4], tau), chi_dot])
 
     J = np.column_stack([(field(1e-7 * e) - field(-1e-7 * e)) / 2e-7 for e in np.eye(5)])
-    internal = np.linalg.eigvals(internal_dynamics(UMSForm(p), np.zeros(2), c.K))
+    internal = np.linalg.eigvals(internal_dynamics(UMSForm(p), np.zeros(2), c.K, c.T))
     got = np.sort_complex(np.linalg.eigvals(J))
     np.testing.assert_allclose(got, np.sort_complex(np.concatenate([np.linalg.eigvals(c.z_dynamics()), internal])),
                                rtol=1e-5)
@@ -563,13 +565,14 @@ def test_design_gain_without_the_margin_lands_on_the_singular_gain():
     from umsctl.ums import UMSForm
 
     M = REFERENCES["cartpole"].M(np.zeros(2))
-    gd = design_gain(UMSForm(plant("cartpole")), np.zeros(2), margin=0.0)
+    gd = design_gain(UMSForm(plant("cartpole")), np.zeros(2), margin=0.0, T=1.0)
     assert abs(1.0 + gd.K[0, 0] * M[1, 0] / M[1, 1]) < 1e-3 and gd.eigenvalues[-1].real < -1e6
 
 
 @pytest.mark.parametrize("name, options, message", [
-    ("cartpole", {"max_gain": 0.3}, "no K with [|]K_ij[|] <= 0.3 gives stable internal dynamics"),  # needs K < -0.434
-    ("pendubot", {"margin": 1.0}, "sigma_min[(]I - K g0[)] >= 1 .*: the best abscissa found is [+]"),  # K in (-1, -0.576)
+    ("cartpole", {"max_gain": 0.3}, "no K with [|]K_ij[|] <= 0.3 and T in [[]0.01, 10[]] s gives stable internal dynamics"),
+    ("pendubot", {"margin": 1.0, "T": 1.0}, "T = 1 s gives stable internal dynamics with sigma_min[(]I - K b0[)] >= 1 "
+     ".*: the best abscissa found is [+]"),  # with the shipped damping no K at T = 1 s
 ])
 def test_design_gain_refuses_when_no_admissible_gain_exists(name, options, message):
     from umsctl.controllers.backstepping import design_gain
