@@ -16,8 +16,9 @@ For each scenario (default: ``sims/pendubot.toml``, ``sims/cartpole.toml``, ``si
 * for every backstepping controller on a plant with one shape variable (``--internal``): the
   coupling g0 = g(x_d), the singular gain 1/g0 (where I - K b of Eq. 20 vanishes at rest),
   the internal-dynamics eigenvalues (:func:`~umsctl.controllers.backstepping.internal_dynamics`)
-  for the K each controller's run uses (the default design's when not given), the stabilising
-  K interval on a 0.01 grid over [-20, 20]; and, from twice the scenario's initial error, the
+  for the K and output time constant T each controller's run uses (the default design's when not
+  given), the stabilising K interval on a 0.01 grid over [-20, 20] with the paper's T = 1 s;
+  and, from twice the scenario's initial error, the
   escape: 1 - K b of Eq. 20 (:meth:`BlockBackstepping.diagnostics`) and the commanded
   acceleration u at t = 0 and at the last of 400 samples before the divergence;
 * region of attraction along the scenario's initial offset (``--roa``): the initial error is
@@ -128,8 +129,8 @@ def internal_facts(scenario: Scenario, plant) -> list[dict]:
     q_d = scenario.reference.state[0::2]
     g0 = float(form.drift(q_d, np.zeros(design.n))[1][0, 0])
 
-    def eig(K: float) -> list[float]:
-        return sorted(np.linalg.eigvals(internal_dynamics(form, q_d, np.array([[K]]))).real.tolist())
+    def eig(K: float, T: float = 1.0) -> list[float]:
+        return sorted(np.linalg.eigvals(internal_dynamics(form, q_d, np.array([[K]]), T)).real.tolist())
 
     grid = np.round(np.arange(-20.0, 20.005, 0.01), 2)
     stable = [K for K in grid if abs(K * g0 - 1.0) > 1e-9 and max(eig(K)) < 0.0]
@@ -138,12 +139,13 @@ def internal_facts(scenario: Scenario, plant) -> list[dict]:
     for spec in scenario.controllers:
         if spec.type != "backstepping":
             continue
-        try:                        # the K the run uses (the default design's, if designed)
-            K = float(build_controller(scenario, spec, design, reference).K[0, 0])
-        except ParameterError:      # no admissible K (the damped Pendubot)
+        try:                        # the K and T the run uses (the default design's, if designed)
+            c = build_controller(scenario, spec, design, reference)
+        except ParameterError:      # no admissible design
             continue
+        K, T = float(c.K[0, 0]), c.T
         rows.append({**escape(scenario, spec, plant), "scenario": scenario.path.stem, "controller": spec.label, "g0": g0,
-                     "singular_K": 1.0 / g0, "K": K, "one_minus_K_g0": 1.0 - K * g0, "eigenvalues": eig(K),
+                     "singular_K": 1.0 / g0, "K": K, "T": T, "one_minus_K_g0": 1.0 - K * g0, "eigenvalues": eig(K, T),
                      "stable_K_range": [min(stable), max(stable)] if stable else None})
     return rows
 
@@ -190,13 +192,13 @@ def markdown(rows: list[dict]) -> str:
 
 def internal_markdown(rows: list[dict]) -> str:
     """The internal-dynamics table of docs/robots.md."""
-    lines = ["| robot | controller | g0 | singular K = 1/g0 | K | 1 - K g0 | internal eigenvalues [1/s] "
-             "| stabilising K on the grid | from 2x the offset: escape at [s], 1 - K b, u (start -> end) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | controller | g0 | singular K = 1/g0 | K | T [s] | 1 - K g0 | internal eigenvalues [1/s] "
+             "| stabilising K on the grid at T = 1 s | from 2x the offset: escape at [s], 1 - K b, u (start -> end) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         rng = r["stable_K_range"]
         lines.append(f"| {r['scenario']} | {r['controller']} | {r['g0']:.4g} | {r['singular_K']:.5g} | "
-                     f"{r['K']:.5g} | {r['one_minus_K_g0']:.3g} | {', '.join(f'{e:.4g}' for e in r['eigenvalues'])} | "
+                     f"{r['K']:.5g} | {r['T']:.3g} | {r['one_minus_K_g0']:.3g} | {', '.join(f'{e:.4g}' for e in r['eigenvalues'])} | "
                      + ("none" if rng is None else f"[{rng[0]:.2f}, {rng[1]:.2f}]") + " | "
                      + ("no design from there" if r.get("no_design") else "no escape" if r["escape_time"] is None else
                         f"{r['escape_time']:.3g}: {r['one_minus_Kb'][0]:.3g} -> {r['one_minus_Kb'][1]:.3g}, "

@@ -363,16 +363,18 @@ class BlockBackstepping(Controller):
     def design(self) -> dict:
         """The design as a JSON-ready dict: K, c1, c2 (1/s), lambda (1/s^2), the eigenvalues (1/s) of
         Eq. 21's z-dynamics and of the internal dynamics at the reference's start (None if that is
-        not a rest point), |det(I - K g0)| there and the smallest |det(I - K b)| seen in the
+        not a rest point), |det(I - K g0)| and |det(I - K b0)| (b0 the b of Eq. 20 at rest, None
+        off a rest point) there and the smallest |det(I - K b)| seen in the
         evaluations so far (None before any), plus the factory's record of how it chose them."""
-        from umsctl.controllers.backstepping.design import internal_dynamics
+        from umsctl.controllers.backstepping.design import internal_dynamics, rest_loop_gain
         from umsctl.controllers.spectra import complex_list
 
         q0 = self.reference.derivatives(0.0)[0]
         try:
             internal = complex_list(np.linalg.eigvals(internal_dynamics(self.form, q0, self.K, self.T)))
+            rest_b = abs(float(np.linalg.det(np.eye(self.nx) - self.K @ rest_loop_gain(self.form, q0, self.T))))
         except (ParameterError, np.linalg.LinAlgError):
-            internal = None
+            internal = rest_b = None
         g0 = self.form.drift(q0, np.zeros(self.design_plant.n))[1]
         seen = self.loop_margin_seen
         return {"type": "block backstepping", "external": list(self.form.external), "shape": list(self.form.shape),
@@ -380,6 +382,7 @@ class BlockBackstepping(Controller):
                 "z_eigenvalues": complex_list(np.linalg.eigvals(self.z_dynamics())),
                 "internal_eigenvalues": internal,
                 "abs_det_I_minus_K_g0": abs(float(np.linalg.det(np.eye(self.nx) - self.K @ g0))),
+                "abs_det_I_minus_K_b0": rest_b,
                 "min_abs_det_I_minus_K_b_seen": None if not np.isfinite(seen) else float(seen),
                 **(self.design_record or {})}
 
