@@ -7,8 +7,9 @@ can be made stable and fast, yet the loop escapes in a millisecond when the comm
 drives the algebraic loop of Eq. 20, :math:`(I - Kb)u = \dots`, through its singular set
 (docs/robots.md). The design therefore chooses, from the plant at the target:
 
-1. **K** by :func:`~.design.design_gain` for each margin of :data:`MARGINS` (or the one given):
-   the smallest internal-dynamics abscissa with :math:`\sigma_{min}(I - Kg_0) \ge` margin;
+1. **K and T** by :func:`~.design.design_gain` for each margin of :data:`MARGINS` (or the one
+   given): the smallest internal-dynamics abscissa with :math:`\sigma_{min}(I - Kb_0) \ge` margin
+   (:math:`b_0` the b of Eq. 20 at rest), over the output's time constant T too unless it is given;
 2. **c1, c2, lambda** by :func:`z_gains`: the z-dynamics (characteristic polynomial
    :math:`s^3 + (c_1 + c_2)s^2 + (c_1c_2 + 1 + \lambda)s + \lambda c_2`) with a triple pole at
    :math:`-\omega`, for :math:`\omega` on a ladder from the plant's own fastest time scale
@@ -40,7 +41,7 @@ from scipy.optimize import brentq
 
 from umsctl.exceptions import ParameterError
 
-#: Margins on sigma_min(I - K g0) tried, largest first.
+#: Margins on sigma_min(I - K b0) tried, largest first.
 MARGINS = (1.0, 0.7, 0.5, 0.3, 0.2, 0.1)
 #: Smallest z-dynamics rate of the ladder, 1/s (a triple pole needs omega > 0.612 1/s for c1 > 0).
 OMEGA_MIN = 0.7
