@@ -49,15 +49,19 @@ def _assert_same(fast, slow, rel=1e-9):
     assert (fast.diverged, fast.reason) == (slow.diverged, slow.reason)
 
 
-@pytest.mark.parametrize("kind,limit", [("pd", None), ("lqr", None), ("lqr", 2.0), ("smc", None)])
-def test_compiled_loop_follows_the_generic_rk45(horizontal, kind, limit):
+@pytest.mark.parametrize("kind,limit,rel", [("pd", None, 1e-9), ("lqr", None, 1e-9), ("lqr", 2.0, 3e-9),
+                                            ("smc", None, 1e-9)])
+def test_compiled_loop_follows_the_generic_rk45(horizontal, kind, limit, rel):
+    # rel: with saturation the step that straddles a kink is accepted or rejected by rounding;
+    # on a Haswell machine the two paths split there (6 evaluations apart), which moves the rotor
+    # rate by 1.3e-9 of its largest value (the positions by 1.2e-12); elsewhere they did not split
     plant, tip, reference = horizontal
     controller = make_controller(kind, tip, reference, "paper")
     settings = SimulationSettings(t_final=0.4, integrator="rk45", output_rate=500, torque_limit=limit,
                                   rtol=1e-11, atol=1e-13)
     assert compiled_loop(plant, controller, settings) is not None
     q0, v0 = np.array([0.1, -0.05, 1e-4, 0.0]), np.zeros(4)
-    _assert_same(*_both(plant, controller, q0, v0, settings))
+    _assert_same(*_both(plant, controller, q0, v0, settings), rel=rel)
 
 
 def test_compiled_loop_with_gravity_vertical_plane():
