@@ -36,18 +36,18 @@ _HEAD = 4  # n_inputs, n_springs, n_layers, nr
 _PER_LAYER = 9  # ints per layer
 
 
-def _jit(function=None, *, inline: bool = False):
+def _jit(function=None, *, inline: bool = False, **options):
     """``numba.njit(cache=True)``, or without the cache when numba finds no writable cache
     directory ("cannot cache function ...: no locator available", a RuntimeError).
 
     ``inline=True`` (``@_jit(inline=True)``) also inlines the function into its compiled callers
-    (numba's ``inline="always"``): numba then prunes the reference counting of the arrays passed
-    down, which otherwise costs two atomic calls per array argument and call (of the 0.86 us of
-    one compiled closed-loop evaluation, about half). Called from Python it is an ordinary
-    compiled function."""
+    (numba's ``inline="always"``), so that small kernels cost no call. Called from Python it is an
+    ordinary compiled function. Other keywords go to ``numba.njit`` (the compiled closed loop
+    uses ``_nrt=False``: no reference counting of the arrays passed to the inlined calls)."""
     if function is None:
-        return lambda f: _jit(f, inline=inline)
-    options = {"inline": "always"} if inline else {}
+        return lambda f: _jit(f, inline=inline, **options)
+    if inline:
+        options["inline"] = "always"
     try:
         return numba.njit(cache=True, **options)(function)
     except RuntimeError:

@@ -193,28 +193,30 @@ def _rms(x):
     return math.sqrt(acc) / math.sqrt(x.size)
 
 
-@_kernels._jit
+@_kernels._jit(_nrt=False)
 def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gains, ints, floats, rigid,
-         work, t_out, Y, TAU, A, B, C, E, P):
+         work, t_out, Y, TAU, A, B, C, E, P, K, V, Q, tau):
     """scipy RK45 from 0 to t_final, outputs at t_out; returns (filled, evaluations, status, t_stop).
 
-    status: 0 finished, 1 diverged (non-finite), 2 diverged (norm), 3 step collapsed, 4 too small step."""
+    status: 0 finished, 1 diverged (non-finite), 2 diverged (norm), 3 step collapsed, 4 too small step.
+    K (7, N) holds the stages (K[0] is f(t, y), K[6] f(t_new, y_new)), V (6, N) the vectors
+    y, stage state, y_new, scale and two temporaries, Q (N, 4) the dense output, tau (1,).
+
+    Compiled without numba's runtime (nothing is allocated here: the buffers come from
+    :func:`run`), hence without reference counting: the inlined calls would otherwise count
+    the references of every array argument at every evaluation."""
     N = y0.size
     n = N // 2
-    tau = np.zeros(1)
     f_r, arm, scratch, a_rigid, a0, a1 = work[0], work[1], work[2], work[3], work[4], work[5]
-    K = np.empty((7, N))   # the stages; K[0] is f(t, y) and K[6] f(t_new, y_new)
-    y = y0.copy()
-    ys = np.empty(N)
-    y_new = np.empty(N)
+    y, ys, y_new, scale, tmp, err = V[0], V[1], V[2], V[3], V[4], V[5]
+    for i in range(N):
+        y[i] = y0[i]
     yq, yv, sq, sv, nq, nv = y[:n], y[n:], ys[:n], ys[n:], y_new[:n], y_new[n:]
     f = K[0]
     evals = 0
     _rhs(yq, yv, K, 0, limit, law, gains, ints, floats, rigid, f_r, arm, scratch, a_rigid, a0, a1, tau)
     evals += 1
     # select_initial_step (order 4)
-    scale = np.empty(N)
-    tmp = np.empty(N)
     for i in range(N):
         scale[i] = atol + abs(y[i]) * rtol
     for i in range(N):
@@ -240,12 +242,11 @@ def _run(y0, t_final, rtol, atol, max_step, min_collapse, bound, limit, law, gai
     h_abs = min(100 * h0, h1, t_final, max_step)
 
     j = 0
-    Y[0] = y
+    for i in range(N):
+        Y[0, i] = y[i]
     j = 1
     t = 0.0
     largest = 0.0
-    err = np.empty(N)
-    Q = np.empty((N, 4))
     while t < t_final:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
@@ -383,7 +384,8 @@ def run(loop: CompiledLoop, y0: np.ndarray, settings, t_out: np.ndarray):
     filled, evals, status, t_stop = _run(np.asarray(y0, dtype=float), float(s.t_final), s.rtol, s.atol,
                                          min(s.max_step, s.t_final), s.min_step, s.max_state_norm, limit,
                                          loop.law, loop.gains, loop.ints, loop.floats, loop.rigid, work_tuple,
-                                         t_out, Y, TAU, _A, _B, _C, _E, _P)
+                                         t_out, Y, TAU, _A, _B, _C, _E, _P, np.empty((7, N)), np.empty((6, N)),
+                                         np.empty((N, 4)), np.zeros(1))
     _torques(Y, filled, limit, loop.law, loop.gains, loop.ints, loop.floats, loop.rigid, work_tuple, TAU)
     reason = "" if status == 0 else _REASONS[status].format(bound=s.max_state_norm, min_step=s.min_step)
     return Y, TAU, filled, evals, reason, (None if status == 0 else t_stop)
