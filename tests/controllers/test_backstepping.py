@@ -361,3 +361,12 @@ def test_registry_errors():
         make_controller("backstepping-published", pendubot(), Regulation([np.pi, 0.0]))
     c = make_controller("backstepping", tip, ref, **{"lambda": 0.5}, k=10.0, method="abscissa")
     assert c.lam == 0.5 and np.array_equal(c.K, [[10.0, 0.0, 0.0]]) and c.gain_design is None
+
+
+@pytest.mark.parametrize("T", [0.0, -0.1, float("nan"), "fast"])
+def test_output_time_constant_must_be_positive(T):
+    plant = load_plant("sflfjm", variant="paper", n_modes=2)
+    tip = tip_coordinates(plant)
+    reference = Regulation(np.array([np.pi / 2, np.pi / 4, 0.0, 0.0]), tip.names)
+    with pytest.raises(ParameterError, match="gain T must be"):
+        make_controller("backstepping", tip, reference, "paper", None, T=T)
