@@ -233,12 +233,18 @@ def choose_integrator(plant: Plant, controller: Controller, y0: np.ndarray, s: S
     str
         ``"radau"``, ``"rk45"`` or ``"lsoda"``.
     """
+    return _choose(plant, controller, y0, s)[0]
+
+
+def _choose(plant: Plant, controller: Controller, y0: np.ndarray,
+            s: SimulationSettings) -> tuple[str, compiled.CompiledLoop | None]:
+    """:func:`choose_integrator`'s choice, with the compiled loop it built for ``rk45`` (else None)."""
     try:
         lam = closed_loop_spectrum(plant, controller, 0.0, y0, s.torque_limit)
     except (np.linalg.LinAlgError, ArithmeticError, ValueError):
-        return "lsoda"
+        return "lsoda", None
     if not np.all(np.isfinite(lam)):
-        return "lsoda"
+        return "lsoda", None
     size = np.abs(lam)
     decay = -lam.real
     persistent = np.abs(lam.real) * s.t_final < PERSISTENT_EFOLDS
@@ -246,10 +252,9 @@ def choose_integrator(plant: Plant, controller: Controller, y0: np.ndarray, s: S
     light = ~persistent & (decay > 0) & (decay < LIGHT_DAMPING * size)
     omega_l = float(size[light].max(initial=0.0))
     if omega_l * s.t_final >= STIFF_STEPS and omega_l >= STIFF_RATIO * omega_p:
-        return "radau"
-    if s.compiled and compiled.compiled_loop(plant, controller, s) is not None:
-        return "rk45"
-    return "lsoda"
+        return "radau", None
+    fast = compiled.compiled_loop(plant, controller, s) if s.compiled else None
+    return ("rk45", fast) if fast is not None else ("lsoda", None)
 
 
 def simulate(plant: Plant, controller: Controller, q0: np.ndarray, v0: np.ndarray,
@@ -280,9 +285,11 @@ def simulate(plant: Plant, controller: Controller, q0: np.ndarray, v0: np.ndarra
     y0 = np.concatenate([q0, v0, controller.initial_internal_state()]).astype(float)
     s = settings
     if s.integrator == "auto":
-        s = replace(s, integrator=choose_integrator(plant, controller, y0, s))
+        name, fast = _choose(plant, controller, y0, s)  # the compiled loop is built once, here
+        s = replace(s, integrator=name)
+    else:
+        fast = compiled.compiled_loop(plant, controller, s) if s.integrator == "rk45" and s.compiled else None
     t_out = np.linspace(0.0, s.t_final, int(round(s.t_final * s.output_rate)) + 1)
-    fast = compiled.compiled_loop(plant, controller, s) if s.integrator == "rk45" and s.compiled else None
     if fast is not None:
         Y, TAU, filled, evaluations, reason, t_stop = compiled.run(fast, y0, s, t_out)
         if progress is not None:
