@@ -136,6 +136,8 @@ def test_gain_string_with_pi_is_a_number(capsys, tmp_path):
     ("t_final = 0.05\noutput_rate = 1e9", "more than the limit of 1,000,000"),
     ("t_final = 0.05\ncontrol_rate = 1e10", "control samples, more than the limit of 1,000,000"),
     ('t_final = 0.05\nintegrator = "rk4"\ndt = 1e-12', "integrator steps (rk4), more than the limit of 100,000,000"),
+    ('t_final = 0.05\nintegrator = "etd2"\ndt = 1e-12', "integrator steps (etd2), more than the limit of 100,000,000"),
+    ('t_final = 0.05\nintegrator = "etd2"\njacobian_every = 0', "jacobian_every must be > 0"),
     ("t_final = 0.05\nmax_step = 1e-300", "t_final / max_step = 0.05 s / 1e-300 s asks for 5e+298 integrator steps"),
     ("t_final = 0.05\noutput_rate = 1", "must be >= 1/t_final = 20 Hz"),
     ("t_final = 1" + "0" * 400, "t_final must be a number within range"),
