@@ -300,8 +300,7 @@ class BlockBackstepping(Controller):
         terms = self._output_terms(self._terms(qb, vb, ev, ad, jd), ev, ad)
         x, s, K = self._x, self._s, self.K
         e4 = ev[x]
-        T = self.T
-        z1 = e[x] - K @ (e[s] + ev[s] - terms.g @ e4 if T == 1.0 else e[s] + T * (ev[s] - terms.g @ e4))
+        z1 = e[x] - K @ (e[s] + self.T * (ev[s] - terms.g @ e4))
         z2 = e4 + self.c1 * z1 + self.lam * xi - K @ terms.omega
         rhs = self._k1 * z1 + self._k2 * z2 + self._k3 * xi + ad[x] + K @ terms.a
         lhs = self._I - K @ terms.b
