@@ -17,7 +17,7 @@ from pathlib import Path
 from umsctl.atomic import atomic_write
 
 #: Bumped whenever a cached algorithm changes its results.
-CACHE_VERSION = "2"
+CACHE_VERSION = "3"
 
 
 def cache_dir() -> Path | None:

@@ -560,13 +560,20 @@ def test_designed_gain_keeps_its_margin_from_the_singular_gain_and_stabilises(na
 
 def test_design_gain_without_the_margin_lands_on_the_singular_gain():
     """Why the margin: on the cart-pole the unconstrained abscissa is smallest at K = 1/g0, where
-    the fast internal eigenvalue goes to -infinity (measured 3e-7 from it, -8e7 1/s)."""
+    the fast internal eigenvalue goes to -infinity (measured 3e-7 from it, -8e7 1/s); the speed
+    limit (SPEED_LIMIT times the shape dynamics' fastest open-loop |lambda|, 4.75 1/s) refuses it."""
+    import re
+
     from umsctl.controllers.backstepping import design_gain
+    from umsctl.exceptions import ParameterError
     from umsctl.ums import UMSForm
 
     M = REFERENCES["cartpole"].M(np.zeros(2))
-    gd = design_gain(UMSForm(plant("cartpole")), np.zeros(2), margin=0.0, T=1.0)
-    assert abs(1.0 + gd.K[0, 0] * M[1, 0] / M[1, 1]) < 1e-3 and gd.eigenvalues[-1].real < -1e6
+    with pytest.raises(ParameterError, match="above 10 times the shape dynamics' fastest open-loop") as err:
+        design_gain(UMSForm(plant("cartpole")), np.zeros(2), margin=0.0, T=1.0)
+    K = float(re.search(r"at K = \[\[([-0-9.e+]+)\]\]", str(err.value)).group(1))
+    fastest = float(re.search(r"eigenvalues up to ([0-9.e+]+) 1/s", str(err.value)).group(1))
+    assert abs(1.0 + K * M[1, 0] / M[1, 1]) < 1e-3 and fastest > 1e6
 
 
 @pytest.mark.parametrize("name, options, message", [

@@ -3,7 +3,9 @@ r"""The choice of K for block backstepping: internal (zero) dynamics and their a
 Theorem 2 of the paper (e -> 0) silently needs stable internal dynamics on the manifold
 :math:`\chi_1 = z_1 = z_2 = 0` of Eq. 21 (reading R8 in :mod:`.law`). :func:`internal_dynamics`
 linearises them at a rest point; :func:`design_gain` chooses K for them, away from the singular
-set of Eq. 20.
+set of Eq. 20, over K's entries and, with several shape variables, in modal residues
+(:func:`modal_basis`, :func:`residue_seed`), where a stiff vibration mode and a slow rigid one are
+on the same scale.
 
 Dissipation: the law uses the plant's h (:mod:`.terms`), joint and modal damping included, and
 the internal dynamics contain its velocity derivative (:math:`F_v` below), so nothing here
@@ -84,6 +86,10 @@ class _InternalLinearisation:
         self._Is = np.eye(self.ns)
         #: d b0 / dT: at rest b = g0 + T (F_vx + F_vs g0) (the damping's share of Omega_dot's u-term).
         self.db0 = self.Fvx + self.Fvs @ self.g0
+        ns = self.ns
+        shape_block = np.block([[np.zeros((ns, ns)), np.eye(ns)], [self.Fqs, self.Fvs]])
+        #: Fastest open-loop time scale of the shape dynamics, max |lambda| (1/s).
+        self.rho = float(np.max(np.abs(np.linalg.eigvals(shape_block))))
 
     def b0(self, T: float) -> np.ndarray:
         """b of :math:`\\dot\\Omega = a + bu` at rest, (n_s, n_x): :math:`g_0 + T(F_{vx} + F_{vs}g_0)`."""
@@ -147,6 +153,67 @@ T_RANGE = (0.01, 10.0)
 T_STARTS = tuple(float(t) for t in np.logspace(-2.0, 1.0, 7))
 
 
+#: Internal eigenvalues are admitted up to this many times the fastest open-loop time scale of
+#: the shape dynamics (:math:`|\lambda_{int}| \le` SPEED_LIMIT :math:`\max|\lambda(A_s)|`).
+SPEED_LIMIT = 10.0
+#: Largest condition number of the shape stiffness's eigenvectors for the search in modal residues.
+MODAL_CONDITION = 1e10
+#: Damping ratio the seed of the modal search gives each vibration mode.
+SEED_DAMPING = 0.5
+
+
+def modal_basis(lin: _InternalLinearisation) -> tuple[np.ndarray, np.ndarray] | None:
+    r"""The coordinates of the search in modal residues: (W_d, lambda), or None where there are none.
+
+    With :math:`F_{qs} = V\Lambda W` (:math:`W = V^{-1}`, rows :math:`w_i`, the shape
+    stiffness's modes, real for a conservative plant at rest) the gain is written
+    :math:`K = P W_d`, :math:`W_d` the rows :math:`w_i / \lVert w_i g_0\rVert`. For one external
+    variable :math:`P_i\,\mathrm{sign}(w_ig_0) = (Kv_i)(w_ig_0) = r_i` is the residue of mode i in
+    the transmission zeros of the output (undamped plant, :math:`F_{qx} = 0`):
+
+    .. math:: 1 - \sum_i r_i \frac{s\,(s + T\lambda_i)}{s^2 - \lambda_i} = 0,
+
+    the internal eigenvalues. In these coordinates a stiff vibration mode (a large
+    :math:`-\lambda_i`) and a slow rigid one are searched on the same scale, which a search over
+    the entries of K is not (on the flexcart the entries of :math:`F_{qs}` span 1e2 .. 1e9 1/s^2).
+
+    None when there is one shape variable (the basis is a scaling), g0 = 0 (no residues), the
+    eigenvalues are complex or the eigenvectors worse conditioned than :data:`MODAL_CONDITION`.
+    A mode with :math:`\lVert w_ig_0\rVert` below 1e-9 of the largest is scaled by the largest.
+    """
+    if lin.ns == 1 or not np.any(lin.g0):
+        return None
+    lam, V = np.linalg.eig(lin.Fqs)
+    if np.any(np.abs(lam.imag) > 1e-9 * (1.0 + np.abs(lam.real))) or np.linalg.cond(V) > MODAL_CONDITION:
+        return None
+    lam, V = lam.real, V.real
+    W = np.linalg.inv(V)
+    coupling = np.linalg.norm(W @ lin.g0, axis=1)
+    top = float(coupling.max())
+    coupling = np.where(coupling > 1e-9 * top, coupling, top)
+    return W / coupling[:, None], lam
+
+
+def residue_seed(lin: _InternalLinearisation, Wd: np.ndarray, lam: np.ndarray, T: float, margin: float) -> np.ndarray:
+    r"""A starting point P (1, n_s) of the modal search for one external variable (:func:`modal_basis`).
+
+    From the zero equation of :func:`modal_basis`: with :math:`n_u` modes with
+    :math:`\lambda_i \ge 0` (unstable or rigid), they share :math:`\sum r_i = 2 + m` (m the
+    margin), so :math:`1 - Kg_0 = -(1 + m)`: one such mode alone then has the zeros of
+    :math:`s^2 + \tfrac{2+m}{1+m}T\lambda s + \tfrac{\lambda}{1+m}` (stable, the sign change a
+    rigid inverted pendulum needs). A vibration mode :math:`\lambda_i = -\omega_i^2` near its
+    frequency sees :math:`L(s^2 + \omega_i^2) - r_i s(s - T\omega_i^2)` with
+    :math:`L = 1 - \sum r`, a damping ratio :math:`r_iT\omega_i/(2L)`: it gets
+    :math:`r_i = 2\zeta L/(T\omega_i)`, :math:`\zeta` = :data:`SEED_DAMPING` (L = 1 when no mode is unstable).
+    """
+    rigid = lam >= 0.0
+    L = -(1.0 + margin) if np.any(rigid) else 1.0
+    r = np.where(rigid, (1.0 - L) / max(int(np.sum(rigid)), 1),
+                 2.0 * SEED_DAMPING * L / (T * np.sqrt(np.abs(np.where(rigid, 1.0, lam)))))
+    sign = np.sign(Wd @ lin.g0[:, 0])
+    return (r * np.where(sign == 0.0, 0.0, sign))[None, :]
+
+
 def rest_loop_gain(form: UMSForm, q_eq: np.ndarray, T: float = 1.0) -> np.ndarray:
     r""":math:`b_0`, the b of :math:`\dot\Omega = a + bu` at rest at q_eq, (n_s, n_x):
     :math:`g_0 + T(F_{vx} + F_{vs}g_0)` (:math:`g_0` without damping; Eq. 20 at rest is
@@ -177,8 +244,19 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
     end point is kept. T not given: that search at T = 1 s (the paper's law), then Nelder-Mead
     over :math:`(K, \log_{10}T)` from each T of :data:`T_STARTS` with ``starts // 8`` random K
     in [-1, 1], as many in the box and the two points of the line at that T; the design with the
-    smallest abscissa is kept (T = 1 unless another T is strictly better). Deterministic for a
-    given seed.
+    smallest abscissa is kept (T = 1 unless another T is strictly better). A result with an
+    internal eigenvalue faster than :data:`SPEED_LIMIT` times the shape dynamics' fastest
+    open-loop :math:`|\lambda|` (``_InternalLinearisation.rho``) is refused: the internal dynamics
+    no faster than the plant can follow (without the margin the cart-pole's optimum has one at
+    -8e7 1/s). Then, where :func:`modal_basis` gives modal coordinates (several shape variables,
+    g0 != 0), the same two searches over :math:`K = PW_d`, P in residue units, with that speed
+    limit as a constraint, from :func:`residue_seed` (one external variable) and ``starts // 8``
+    random P in [-1, 1] at T = 1 and at each T of :data:`T_STARTS` (a generator seeded with
+    ``seed + 1``); it replaces the first result only if its abscissa is strictly smaller, so a
+    plant with one shape variable or g0 = 0 (the SFLFJM in q_r coordinates) is designed exactly as
+    before. On the flexcart the first search finds a stabilising K only at margin 0.5 (abscissa
+    -0.48 1/s, a zero at -2e7 1/s, vibration zeros damped 0.2 %), the modal one at every margin
+    (-5.06 1/s at margin 1). Deterministic for a given seed.
 
     Parameters
     ----------
@@ -217,10 +295,10 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
     lin = _InternalLinearisation(form, q_eq)
     I = np.eye(nx)
     key = (nx, ns, starts, seed, float(max_gain), float(margin), "designed" if T is None else float(T),
-           T_RANGE, T_STARTS) + tuple(x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, lin.g0))
+           T_RANGE, T_STARTS, SPEED_LIMIT) + tuple(x.tobytes() for x in (lin.Fqx, lin.Fqs, lin.Fvx, lin.Fvs, lin.g0))
     if key in _DESIGNS:
         return _DESIGNS[key]
-    disk_key = repr(key[:9]).encode() + b"".join(key[9:])
+    disk_key = repr(key[:10]).encode() + b"".join(key[10:])
     cached = cache.load("design_gain", disk_key)
     if cached is not None:
         _DESIGNS[key] = _design_from_json(cached)
@@ -231,7 +309,12 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
             return abs(1.0 - float(K[0] @ lin.b0(T)[:, 0]))
         return float(np.linalg.svd(I - K @ lin.b0(T), compute_uv=False)[-1])
 
-    def abscissa(K: np.ndarray, T: float, violation: float) -> float:
+    speed = SPEED_LIMIT * lin.rho if lin.rho > 0.0 else np.inf
+
+    def fastest(K: np.ndarray, T: float) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(lin.matrix(K, T)))))
+
+    def abscissa(K: np.ndarray, T: float, violation: float, limit: float = np.inf) -> float:
         violation = max(violation, float(np.max(np.abs(K))) - max_gain, margin - sigma(K, T))
         if violation > 0.0:
             return _INFEASIBLE * (1.0 + violation)
@@ -239,7 +322,12 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
             ev = np.linalg.eigvals(lin.matrix(K, T))
         except np.linalg.LinAlgError:
             return _INFEASIBLE
-        return float(np.max(ev.real)) if np.all(np.isfinite(ev)) else _INFEASIBLE
+        if not np.all(np.isfinite(ev)):
+            return _INFEASIBLE
+        top = float(np.max(np.abs(ev)))
+        if top > limit:
+            return _INFEASIBLE * top / limit
+        return float(np.max(ev.real))
 
     def line(T: float) -> list[np.ndarray]:
         b0 = lin.b0(T)
@@ -259,33 +347,65 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
 
     rng = np.random.default_rng(seed)
     T_fixed = 1.0 if T is None else float(T)
+    lo, hi = np.log10(T_RANGE[0]), np.log10(T_RANGE[1])
+    n_rand = max(1, starts // 8)
+
+    def passes(to_K, fixed_starts, joint_starts, limit=np.inf):
+        """(best result with x = K's parameters, its T): at T_fixed from ``fixed_starts``, then
+        (T not given) over (parameters, log10 T) from ``joint_starts(T0)`` at each T0 of T_STARTS;
+        internal eigenvalues faster than ``limit`` (1/s) infeasible."""
+        found = search(lambda x: abscissa(to_K(x), T_fixed, 0.0, limit), fixed_starts, nx * ns)
+        found_T = T_fixed
+        if T is None:
+            def joint(x: np.ndarray) -> float:
+                lt = float(x[-1])
+                return abscissa(to_K(x[:-1]), 10.0 ** float(np.clip(lt, lo, hi)), max(lo - lt, lt - hi, 0.0), limit)
+
+            x0s = [np.append(k0, np.log10(t0)) for t0 in T_STARTS for k0 in joint_starts(t0)]
+            joint_best = search(joint, x0s, nx * ns + 1)
+            if joint_best is not None and (found is None or joint_best.fun < found.fun):
+                found, found_T = joint_best, 10.0 ** float(joint_best.x[-1])
+                found.x = found.x[:-1]
+        return found, found_T
+
+    def in_K(x: np.ndarray) -> np.ndarray:
+        return x.reshape(nx, ns)
+
     x0s = list(rng.uniform(-1.0, 1.0, (starts, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (starts, nx * ns)))
-    best = search(lambda x: abscissa(x.reshape(nx, ns), T_fixed, 0.0), x0s + line(T_fixed), nx * ns)
-    best_T = T_fixed
-    if T is None:
-        lo, hi = np.log10(T_RANGE[0]), np.log10(T_RANGE[1])
+    best, best_T = passes(in_K, x0s + line(T_fixed), lambda t0: (
+        list(rng.uniform(-1.0, 1.0, (n_rand, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (n_rand, nx * ns)))
+        + line(t0)))
+    too_fast = ""
+    if best is not None and fastest(in_K(best.x), best_T) > speed:   # internal dynamics faster than the plant: refused
+        too_fast = (f" (the best of the search over K's entries, abscissa {best.fun:+.4g} 1/s at K = "
+                    f"{in_K(best.x).tolist()}, T = {best_T:.4g} s, has internal eigenvalues up to "
+                    f"{fastest(in_K(best.x), best_T):.4g} 1/s, above {SPEED_LIMIT:g} times the shape dynamics' "
+                    f"fastest open-loop |lambda|, {lin.rho:.4g} 1/s)")
+        best = None
+    basis = modal_basis(lin)
+    if basis is not None:                       # the search in modal residues (modal_basis), its own generator
+        Wd, lam = basis
+        modal_rng = np.random.default_rng(seed + 1)
 
-        def joint(x: np.ndarray) -> float:
-            lt = float(x[-1])
-            return abscissa(x[:-1].reshape(nx, ns), 10.0 ** float(np.clip(lt, lo, hi)), max(lo - lt, lt - hi, 0.0))
+        def modal_starts(t0: float, count: int) -> list[np.ndarray]:
+            seeds = [residue_seed(lin, Wd, lam, t0, margin).ravel()] if nx == 1 else []
+            return seeds + list(modal_rng.uniform(-1.0, 1.0, (count, nx * ns)))
 
-        n_rand = max(1, starts // 8)
-        x0s = []
-        for t0 in T_STARTS:
-            Ks = (list(rng.uniform(-1.0, 1.0, (n_rand, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (n_rand, nx * ns)))
-                  + line(t0))
-            x0s += [np.append(k0, np.log10(t0)) for k0 in Ks]
-        joint_best = search(joint, x0s, nx * ns + 1)
-        if joint_best is not None and (best is None or joint_best.fun < best.fun):
-            best, best_T = joint_best, 10.0 ** float(joint_best.x[-1])
-            best.x = best.x[:-1]
+        def in_modes(x: np.ndarray) -> np.ndarray:
+            return x.reshape(nx, ns) @ Wd
+
+        modal, modal_T = passes(in_modes, modal_starts(T_fixed, n_rand), lambda t0: modal_starts(t0, n_rand), speed)
+        if modal is not None and (best is None or modal.fun < best.fun):
+            best, best_T = modal, modal_T
+            best.x = in_modes(best.x).ravel()
     if best is None or best.fun >= 0.0:
         where = "T = " + f"{T_fixed:g} s" if T is not None else f"T in [{T_RANGE[0]:g}, {T_RANGE[1]:g}] s"
-        found = ("no point satisfies the constraints" if best is None else
+        found = ("no point satisfies the constraints" + too_fast if best is None else
                  f"the best abscissa found is {best.fun:+.4g} 1/s at K = {best.x.reshape(nx, ns).tolist()}, "
                  f"T = {best_T:.4g} s")
         raise ParameterError(f"no K with |K_ij| <= {max_gain:g} and {where} gives stable internal dynamics with "
-                             f"sigma_min(I - K b0) >= {margin:g} (g0 = {lin.g0.tolist()}): {found}; give K, "
+                             f"sigma_min(I - K b0) >= {margin:g} and no internal eigenvalue faster than "
+                             f"{SPEED_LIMIT:g} max|lambda(A_s)| (g0 = {lin.g0.tolist()}): {found}; give K, "
                              "or widen max_gain or lower margin")
     K = best.x.reshape(nx, ns)
     ev = np.linalg.eigvals(lin.matrix(K, best_T))
