@@ -1,7 +1,9 @@
 """The robot x controller table of docs/robots.md, measured by running the scenarios.
 
 For each scenario (default: ``sims/pendubot.toml``, ``sims/cartpole.toml``, ``sims/furuta.toml``,
-``sims/sflfjm_vertical.toml``, ``sims/sflfjm_vertical_swingup.toml``) and each of its controllers, one run as the scenario says, then:
+``sims/sflfjm_vertical.toml``, ``sims/sflfjm_vertical_swingup.toml``, ``sims/flexcart.toml``,
+``sims/flexarm.toml``; the two flexible ones take most of the time, about half an hour each with
+``--roa`` on a 2-core machine) and each of its controllers, one run as the scenario says, then:
 
 * converged: the run did not diverge and the full state error at t_final is in the 2 % band,
   ``|x_e(T)| <= 0.02 s`` with the scale s = ``|x_e(0)|`` (regulation), or, for a run that
@@ -53,7 +55,7 @@ from umsctl.simulation.scenario import Scenario, load_scenario
 from umsctl.ums.form import UMSForm
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ("pendubot", "cartpole", "furuta", "sflfjm_vertical", "sflfjm_vertical_swingup")
+SCENARIOS = ("pendubot", "cartpole", "furuta", "sflfjm_vertical", "sflfjm_vertical_swingup", "flexcart", "flexarm")
 BAND = 0.02
 
 

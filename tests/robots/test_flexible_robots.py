@@ -62,19 +62,25 @@ def test_linearize_json(name, capsys):
 
 @pytest.mark.parametrize("name", ["flexarm", pytest.param("flexcart", marks=pytest.mark.slow)])   # flexcart: 10 s
 def test_scenarios_run(name, capsys):
-    """A 0.02 s compare of each scenario runs; LQR holds both, and on the flexarm all three
-    controllers run. On the flexcart no default backstepping design passes its check run, so
-    compare reports that controller as a failed row (exit 1) and runs the others (the tuned
-    backstepping escapes, at times that depend on rounding and the integrator's steps:
-    docs/robots.md)."""
+    """A 0.02 s compare of each scenario runs all four controllers without diverging, the two
+    default designs among them (before the K search in modal residues no default backstepping
+    design passed its check run on the flexcart: docs/robots.md)."""
     status, out, _ = _cli(capsys, "compare", SIMS / f"{name}.toml", "--t-final", "0.02", "--json")
     results = {r["controller"]: r for r in json.loads(out)["results"]}
-    assert set(results) == {"backstepping", "backstepping-default", "LQR"}
-    if name == "flexcart":
-        assert status == 1 and results["backstepping-default"]["failed"]
-        assert "no backstepping design passed the check run" in results["backstepping-default"]["error"]
-    else:
-        assert status == 0
-    assert not results["LQR"]["diverged"]
-    if name == "flexarm":
-        assert not results["backstepping"]["diverged"] and not results["backstepping-default"]["diverged"]
+    assert set(results) == {"backstepping", "backstepping-default", "LQR", "LQR-default"}
+    assert status == 0
+    assert not any(r["diverged"] for r in results.values())
+
+
+@pytest.mark.slow
+def test_flexcart_default_backstepping_regulates(capsys):
+    """No gains, the scenario's 0.05 rad tilt, 10 s: the state error ends below 1e-6 of its start,
+    the tip deflection below 1e-9 m, and Eq. 20 far from singular along the run (|1 - K b| >= 0.5)."""
+    status, out, _ = _cli(capsys, "simulate", SIMS / "flexcart.toml", "--controller", "backstepping-default", "--json")
+    assert status == 0
+    (record,) = json.loads(out)["results"]
+    assert not record["diverged"]
+    assert np.linalg.norm(record["final_state_error"]) <= 1e-6 * 0.05
+    assert abs(record["residual_tip_deflection"]) <= 1e-9
+    design = record["design"]
+    assert design["min_abs_det_I_minus_K_b_seen"] >= 0.5 and design["margin"] >= 0.5
