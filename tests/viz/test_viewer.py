@@ -217,8 +217,13 @@ def test_live_url_plays(plant, tmp_path):
     with start_viewer() as viewer:
         playback = animate(plant, synthetic_runs(plant), viewer=viewer)
         assert playback.animation is not None and playback.info.n_frames == 241
-        first = screenshot(viewer.url, 800, tmp_path / "a.png")
-        second = screenshot(viewer.url, 3200, tmp_path / "b.png")
+        # Under CPU load the server's websocket can deliver the animation after Chromium's virtual
+        # time is spent (both frames then show the first pose): the pair is taken up to 3 times.
+        for _ in range(3):
+            first = screenshot(viewer.url, 800, tmp_path / "a.png")
+            second = screenshot(viewer.url, 3200, tmp_path / "b.png")
+            if (link_pixels(first) ^ link_pixels(second)).sum() > 200:
+                break
     assert_plays(first, second)
 
 
