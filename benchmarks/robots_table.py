@@ -210,7 +210,7 @@ def internal_markdown(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("scenarios", nargs="*", help="scenario files (default: the four robots in sims/)")
+    parser.add_argument("scenarios", nargs="*", help="scenario files (default: SCENARIOS, in sims/)")
     parser.add_argument("--roa", action="store_true", help="scan the region of attraction (slower)")
     parser.add_argument("--roa-max", type=int, default=15, help="largest initial-error scale k tried")
     parser.add_argument("--internal", action="store_true",
