@@ -210,8 +210,7 @@ def residue_seed(lin: _InternalLinearisation, Wd: np.ndarray, lam: np.ndarray, T
     L = -(1.0 + margin) if np.any(rigid) else 1.0
     r = np.where(rigid, (1.0 - L) / max(int(np.sum(rigid)), 1),
                  2.0 * SEED_DAMPING * L / (T * np.sqrt(np.abs(np.where(rigid, 1.0, lam)))))
-    sign = np.sign(Wd @ lin.g0[:, 0])
-    return (r * np.where(sign == 0.0, 0.0, sign))[None, :]
+    return (r * np.sign(Wd @ lin.g0[:, 0]))[None, :]
 
 
 def rest_loop_gain(form: UMSForm, q_eq: np.ndarray, T: float = 1.0) -> np.ndarray:
@@ -376,10 +375,11 @@ def design_gain(form: UMSForm, q_eq: np.ndarray, *, T: float | None = None, star
         list(rng.uniform(-1.0, 1.0, (n_rand, nx * ns))) + list(rng.uniform(-max_gain, max_gain, (n_rand, nx * ns)))
         + line(t0)))
     too_fast = ""
-    if best is not None and fastest(in_K(best.x), best_T) > speed:   # internal dynamics faster than the plant: refused
+    top = fastest(in_K(best.x), best_T) if best is not None else 0.0
+    if top > speed:                             # internal dynamics faster than the plant: refused
         too_fast = (f" (the best of the search over K's entries, abscissa {best.fun:+.4g} 1/s at K = "
                     f"{in_K(best.x).tolist()}, T = {best_T:.4g} s, has internal eigenvalues up to "
-                    f"{fastest(in_K(best.x), best_T):.4g} 1/s, above {SPEED_LIMIT:g} times the shape dynamics' "
+                    f"{top:.4g} 1/s, above {SPEED_LIMIT:g} times the shape dynamics' "
                     f"fastest open-loop |lambda|, {lin.rho:.4g} 1/s)")
         best = None
     basis = modal_basis(lin)
